@@ -1,0 +1,60 @@
+"""Recording described interactions: roll the scripted controller out, retrying failures.
+
+A failed attempt (the outcome check says the action did not happen) is discarded and
+retried with a fresh placement; it is never recorded as a success.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+
+from mmlang.envs.scripted import ScriptedController
+from mmlang.envs.tabletop_env import TabletopEnv
+from mmlang.language import NA, WORD_ID, sentence_ids
+
+#: Per-frame keys kept in a recorded episode.
+FRAME_KEYS = ("pixels", "joints", "gripper", "word", "object_pose")
+
+
+class InteractionFailed(RuntimeError):
+    """Every attempt at an interaction failed its outcome check."""
+
+
+@dataclass
+class Recording:
+    """One successful episode (frames stacked along time) and how many attempts it took."""
+
+    frames: TensorDictBase
+    attempts: int
+    failures: list[str]
+
+
+def attempt_seed(episode_seed: int, attempt: int) -> int:
+    """Seed of retry ``attempt`` of an episode: a stable hash, independent of the process."""
+    digest = hashlib.blake2b(f"{episode_seed}/{attempt}".encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "little") >> 2
+
+
+def record(env: TabletopEnv, controller: ScriptedController, interaction: Sequence[str],
+           distractor: tuple[str, str] | None = None, episode_seed: int = 0,
+           max_attempts: int = 20) -> Recording:
+    """Record one interaction; raises ``InteractionFailed`` after ``max_attempts`` failures."""
+    ids = torch.tensor(sentence_ids(*interaction), dtype=torch.int64)
+    distractor_ids = torch.tensor([WORD_ID[w] for w in distractor] if distractor else [NA, NA], dtype=torch.int64)
+    failures: list[str] = []
+    for attempt in range(max_attempts):
+        start = TensorDict({"interaction": ids, "distractor": distractor_ids,
+                            "episode_seed": torch.tensor(attempt_seed(episode_seed, attempt))}, batch_size=[])
+        rollout = env.rollout(env.max_frames, controller, tensordict=env.reset(start), auto_reset=False,
+                              break_when_any_done=True)
+        last = rollout[-1]["next"]
+        if bool(last["success"].item()) and bool(last["terminated"].item()):
+            frames = torch.cat([rollout[:1].select(*FRAME_KEYS), rollout["next"].select(*FRAME_KEYS)], dim=0)
+            return Recording(frames=frames, attempts=attempt + 1, failures=failures)
+        failures.append(env.failure_reason or "episode truncated")
+    raise InteractionFailed(f"{' '.join(interaction)} failed {max_attempts} attempts: {failures[-3:]}")

@@ -1,0 +1,212 @@
+"""The tabletop as a torchrl environment: one episode is one described interaction.
+
+Reset places the objects (and, for "put down", the object in the gripper) from the episode's
+seed; each step is one camera frame. The policy signals the end of its motion with
+``motion_done``; the teacher then speaks the sentence, one word per 0.5 s, and the episode
+ends after the last word, with the action's physical outcome in ``success``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Binary, Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from mmlang.actions import Outcome, action_for
+from mmlang.actions.grasp import CARRY_HEIGHT, squeeze_opening
+from mmlang.envs.scripted import target_from_state
+from mmlang.language import NA, VOCABULARY, WORD_ID, sentence_ids, speech_schedule
+from mmlang.sim import RENDERER
+from mmlang.sim.objects import COLOURS, object_names
+from mmlang.sim.robot import ARM_JOINTS, FINGER_MIN_GAP, FINGER_TRAVEL, ArmKinematics, top_down_tcp
+from mmlang.sim.tabletop import Placement, Tabletop, WorldConfig, sample_placements
+
+log = logging.getLogger(__name__)
+
+Interaction = tuple[str, str, str]
+MAX_OPENING = FINGER_MIN_GAP + 2 * FINGER_TRAVEL
+
+
+def _validated(interaction: Sequence[str]) -> Interaction:
+    action, colour, obj = interaction
+    sentence_ids(action, colour, obj)  # raises with the valid names
+    action_for(action)
+    if obj not in object_names():
+        raise ValueError(f"no mesh builder for object {obj!r}; objects with meshes: {', '.join(object_names())}")
+    return action, colour, obj
+
+
+class TabletopEnv(EnvBase):
+    """Scripted-interaction episodes in the SAPIEN tabletop, with torchrl specs.
+
+    Args:
+        world: camera, timing and table geometry.
+        interactions: (action, colour, object) word triples drawn from when a reset does not
+            name one; ``None`` allows every combination.
+        distractor: whether episodes drawn by the env show a second object.
+        max_frames: safety limit on an episode's length.
+        seed: seed of the env's own draws (``set_seed`` changes it).
+    """
+
+    def __init__(self, world: WorldConfig | None = None, interactions: Sequence[Sequence[str]] | None = None,
+                 distractor: bool = False, max_frames: int = 64, seed: int = 0) -> None:
+        super().__init__(device="cpu", batch_size=torch.Size([]))
+        self.world = world or WorldConfig()
+        if interactions is None:
+            interactions = [(a, c, o) for a in ("pushed left", "pushed right", "picked up", "put down")
+                            for c in COLOURS for o in VOCABULARY[6:15]]
+        self.interactions = [_validated(i) for i in interactions]
+        if not self.interactions:
+            raise ValueError("interactions is empty; give at least one (action, colour, object) triple")
+        self.distractor = distractor
+        self.max_frames = max_frames
+        self.renderer = RENDERER
+        self.tabletop = Tabletop(self.world)
+        self.kinematics = ArmKinematics()
+        self.home_q = self.kinematics.solve(top_down_tcp(self.world.home_tool, np.pi / 2),
+                                            np.array([0.0, 0.3, 0.6, 0.0, 1.0, 0.0]))
+        self._rng = np.random.default_rng(seed)
+        self._make_specs()
+
+    # --- specs ---------------------------------------------------------------------------
+    def _make_specs(self) -> None:
+        cam = self.world.camera
+        n_words = len(VOCABULARY)
+        lows = torch.tensor([lo for *_, lo, _ in ARM_JOINTS] + [0.0], dtype=torch.float32)
+        highs = torch.tensor([hi for *_, hi in ARM_JOINTS] + [MAX_OPENING], dtype=torch.float32)
+        self.observation_spec = Composite(
+            pixels=Bounded(0, 255, shape=(cam.height, cam.width, 3), dtype=torch.uint8),
+            joints=Unbounded(shape=(6,), dtype=torch.float32),
+            gripper=Unbounded(shape=(1,), dtype=torch.float32),
+            word=Bounded(0, n_words - 1, shape=(), dtype=torch.int64),
+            frame=Unbounded(shape=(), dtype=torch.int64),
+            interaction=Bounded(0, n_words - 1, shape=(3,), dtype=torch.int64),
+            distractor=Bounded(0, n_words - 1, shape=(2,), dtype=torch.int64),
+            object_pose=Unbounded(shape=(2, 7), dtype=torch.float32),
+            episode_seed=Unbounded(shape=(), dtype=torch.int64),
+            success=Binary(n=1, shape=(1,), dtype=torch.bool),
+        )
+        self.action_spec = Composite(
+            action=Bounded(lows, highs, shape=(7,), dtype=torch.float32),
+            motion_done=Binary(n=1, shape=(1,), dtype=torch.bool),
+        )
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+
+    # --- episodes ------------------------------------------------------------------------
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    def _draw_episode(self) -> tuple[Interaction, tuple[str, str] | None, int]:
+        interaction = self.interactions[self._rng.integers(len(self.interactions))]
+        distractor = None
+        if self.distractor:
+            while distractor is None or distractor == interaction[1:]:
+                distractor = (str(self._rng.choice(list(COLOURS))), str(self._rng.choice(VOCABULARY[6:15])))
+        return interaction, distractor, int(self._rng.integers(2**62))
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        if tensordict is not None and "interaction" in tensordict.keys():
+            ids = tensordict["interaction"].tolist()
+            interaction = _validated([VOCABULARY[i] for i in ids])
+            d = tensordict.get("distractor", torch.zeros(2, dtype=torch.int64)).tolist()
+            distractor = (VOCABULARY[d[0]], VOCABULARY[d[1]]) if d[1] != NA else None
+            seed = int(tensordict.get("episode_seed", torch.tensor(0)))
+        else:
+            interaction, distractor, seed = self._draw_episode()
+        return self.start_episode(interaction, distractor, seed)
+
+    def start_episode(self, interaction: Sequence[str], distractor: tuple[str, str] | None,
+                      episode_seed: int) -> TensorDictBase:
+        """Set the world up for one interaction; everything random derives from ``episode_seed``."""
+        action_word, colour, obj = _validated(interaction)
+        rng = np.random.default_rng(episode_seed)
+        objects = [(obj, colour)] + ([(distractor[1], distractor[0])] if distractor else [])
+        placements = sample_placements(rng, self.world, objects)
+        self.tabletop.set_objects(placements)
+        self.tabletop.reset_arm(self.home_q, self.world.home_opening)
+        self._action = action_for(action_word)
+        if self._action.starts_held:
+            self._hold(placements[0])
+        self.tabletop.settle(0.2)
+        self._interaction = interaction
+        self._ids = torch.tensor(sentence_ids(action_word, colour, obj), dtype=torch.int64)
+        self._distractor_ids = torch.tensor(
+            [WORD_ID[distractor[0]], WORD_ID[distractor[1]]] if distractor else [NA, NA], dtype=torch.int64)
+        self._seed = episode_seed
+        self._frame = 0
+        self._speech: list[int] = []
+        self._before = self._outcome()
+        self._success = False
+        self.failure_reason: str | None = None
+        return self._observe(NA)
+
+    def _hold(self, placement: Placement) -> None:
+        """Start "put down" with the object between the closed fingers, carried above its spot."""
+        pose = np.array([placement.x, placement.y, 0.0, np.cos(placement.yaw / 2), 0, 0, np.sin(placement.yaw / 2)])
+        target = target_from_state(pose, placement.name, self.world.left_direction)
+        tool = (placement.x, placement.y, target.grasp_height + CARRY_HEIGHT)
+        arm_q = self.kinematics.solve(top_down_tcp(tool, target.grip_yaw), self.home_q)
+        self.tabletop.reset_arm(arm_q, target.geometry.width_along_grasp)
+        self.tabletop.raise_object(0, CARRY_HEIGHT)
+        self.tabletop.advance(arm_q, squeeze_opening(target))
+
+    def _outcome(self) -> Outcome:
+        pose = self.tabletop.object_poses()[0]
+        w, x, y, _ = pose[3:7]
+        upright = 1 - 2 * (x * x + y * y)
+        cfg = self.world
+        on_table = (pose[2] > -0.02 and abs(pose[0] - cfg.table_centre_x) < cfg.table_half_size[0]
+                    and abs(pose[1]) < cfg.table_half_size[1])
+        return Outcome(position=pose[:3], upright_cos=float(upright), fingers_touching=self.tabletop.gripper_contacts(0),
+                       speed=self.tabletop.object_speed(0), on_table=bool(on_table))
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        command = tensordict["action"].double().numpy()
+        self._frame += 1
+        if self._speech:
+            self.tabletop.hold()
+            word = self._speech.pop(0)
+            finished = not self._speech
+        else:
+            self.tabletop.advance(command[:6], float(command[6]))
+            word = NA
+            if bool(tensordict["motion_done"].item()):
+                self._speech = speech_schedule(self.world.fps, self._ids.tolist())
+            finished = False
+        truncated = self._frame >= self.max_frames
+        if finished:
+            position = self.tabletop.object_poses()[0]
+            target = target_from_state(position, self._interaction[2], self.world.left_direction)
+            self.failure_reason = self._action.judge(self._before, self._outcome(), target)
+            self._success = self.failure_reason is None
+            if self.failure_reason:
+                log.debug("episode %d %s failed: %s", self._seed, " ".join(self._interaction), self.failure_reason)
+        out = self._observe(word)
+        out.set("reward", torch.tensor([float(self._success)]))
+        out.set("terminated", torch.tensor([finished]))
+        out.set("truncated", torch.tensor([truncated]))
+        out.set("done", torch.tensor([finished or truncated]))
+        return out
+
+    def _observe(self, word: int) -> TensorDictBase:
+        tt = self.tabletop
+        poses = np.zeros((2, 7), dtype=np.float32)
+        object_poses = tt.object_poses()
+        poses[: len(object_poses)] = object_poses
+        return TensorDict({
+            "pixels": torch.from_numpy(tt.render()),
+            "joints": torch.from_numpy(np.degrees(tt.arm_angles()).astype(np.float32)),
+            "gripper": torch.tensor([tt.gripper_opening()], dtype=torch.float32),
+            "word": torch.tensor(word, dtype=torch.int64),
+            "frame": torch.tensor(self._frame, dtype=torch.int64),
+            "interaction": self._ids.clone(),
+            "distractor": self._distractor_ids.clone(),
+            "object_pose": torch.from_numpy(poses),
+            "episode_seed": torch.tensor(self._seed, dtype=torch.int64),
+            "success": torch.tensor([self._success]),
+        }, batch_size=[])

@@ -1,0 +1,234 @@
+"""The tabletop world: table, arm, camera and the objects of one interaction.
+
+One ``Tabletop`` is built per process and reused for every episode (scene construction and
+shader compilation are the slow parts); objects are swapped in and out per episode.
+Physics runs at ``physics_hz``; one call to ``advance`` is one camera frame at ``fps``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from transforms3d.quaternions import mat2quat
+
+from mmlang.sim import sapien
+from mmlang.sim.objects import build_object_actor, object_geometry
+from mmlang.sim.robot import FINGER_MIN_GAP, N_ARM_JOINTS, build_arm, finger_target
+
+TABLE_COLOUR = (0.42, 0.42, 0.44, 1.0)
+FLOOR_COLOUR = (0.25, 0.25, 0.27, 1.0)
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The study's camera: in front of the table, facing the arm, tilted slightly down."""
+
+    width: int = 398
+    height: int = 224
+    fovy_deg: float = 42.0
+    position: tuple[float, float, float] = (0.88, 0.0, 0.40)
+    look_at: tuple[float, float, float] = (0.18, 0.0, 0.06)
+    shader: str = "minimal"
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Timing and geometry of the world; the play area is where objects may be placed."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    fps: float = 5.0
+    physics_hz: float = 250.0
+    play_x: tuple[float, float] = (0.20, 0.33)
+    play_y: tuple[float, float] = (-0.13, 0.13)
+    table_half_size: tuple[float, float] = (0.45, 0.55)
+    table_centre_x: float = 0.25
+    #: Tool position at rest between interactions (above the play area, fingers open).
+    home_tool: tuple[float, float, float] = (0.20, 0.0, 0.20)
+    home_opening: float = 0.06
+
+    def __post_init__(self) -> None:
+        if self.camera.width < 16 or self.camera.height < 16:
+            raise ValueError(f"camera size {self.camera.width}x{self.camera.height} is too small; use at least 16x16")
+        substeps = self.physics_hz / self.fps
+        if abs(substeps - round(substeps)) > 1e-9 or substeps < 1:
+            raise ValueError(f"physics_hz ({self.physics_hz}) must be a whole multiple of fps ({self.fps})")
+
+    @property
+    def substeps(self) -> int:
+        return round(self.physics_hz / self.fps)
+
+    @property
+    def left_direction(self) -> np.ndarray:
+        """Unit vector on the table pointing to the camera's left: the meaning of "left"."""
+        forward = np.subtract(self.camera.look_at, self.camera.position)
+        left = np.cross([0.0, 0.0, 1.0], forward)
+        left[2] = 0.0
+        return left / np.linalg.norm(left)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """One object on the table: what it is, its paint, and where it lies (x, y, yaw)."""
+
+    name: str
+    colour: str
+    x: float
+    y: float
+    yaw: float
+
+
+def sample_placements(rng: np.random.Generator, world: WorldConfig,
+                      objects: list[tuple[str, str]], gap: float = 0.04, tries: int = 200) -> list[Placement]:
+    """Random non-overlapping positions and yaws in the play area for ``(name, colour)`` pairs.
+
+    The first object is the acted-on one; the others keep ``gap`` metres of free table
+    between their footprints and it, so a distractor never overlaps or blocks the grasp.
+    """
+    placed: list[tuple[Placement, float]] = []
+    for name, colour in objects:
+        radius = object_geometry(name).footprint_radius
+        for _ in range(tries):
+            x, y = rng.uniform(*world.play_x), rng.uniform(*world.play_y)
+            if all(math.hypot(x - p.x, y - p.y) >= radius + r + gap for p, r in placed):
+                placed.append((Placement(name, colour, x, y, float(rng.uniform(-math.pi, math.pi))), radius))
+                break
+        else:
+            raise RuntimeError(f"could not place {colour} {name} without overlap in {tries} tries; "
+                               f"the play area {world.play_x} x {world.play_y} is too small")
+    return [p for p, _ in placed]
+
+
+def _look_at(position: np.ndarray, target: np.ndarray) -> sapien.Pose:
+    """Camera pose (x forward, y left, z up) at ``position`` looking at ``target``."""
+    forward = target - position
+    forward /= np.linalg.norm(forward)
+    left = np.cross([0.0, 0.0, 1.0], forward)
+    left /= np.linalg.norm(left)
+    up = np.cross(forward, left)
+    rotation = np.stack([forward, left, up], axis=1)
+    return sapien.Pose(position, mat2quat(rotation))
+
+
+class Tabletop:
+    """The simulated world of the study, stepped frame by frame by drive targets."""
+
+    def __init__(self, config: WorldConfig = WorldConfig()) -> None:
+        self.config = config
+        sapien.render.set_camera_shader_dir(config.camera.shader)
+        self.scene = sapien.Scene()
+        self.scene.set_timestep(1.0 / config.physics_hz)
+        self._build_room()
+        self.robot = build_arm(self.scene, sapien.Pose([0.0, 0.0, 0.0]))
+        self._arm_joints = self.robot.active_joints[:N_ARM_JOINTS]
+        self._finger_joints = self.robot.active_joints[N_ARM_JOINTS:]
+        self._finger_links = [j.child_link for j in self._finger_joints]
+        self._target = np.zeros(N_ARM_JOINTS)
+        self._opening = 0.0
+        cam = config.camera
+        self.camera = self.scene.add_camera("front", cam.width, cam.height, math.radians(cam.fovy_deg), 0.05, 5.0)
+        self.camera.entity.set_pose(_look_at(np.array(cam.position, float), np.array(cam.look_at, float)))
+        self.objects: list[sapien.Entity] = []
+
+    def _build_room(self) -> None:
+        scene, cfg = self.scene, self.config
+        scene.set_ambient_light([0.45, 0.45, 0.45])
+        scene.add_directional_light([-0.3, 0.2, -1.0], [0.75, 0.75, 0.75])
+        scene.add_ground(-0.75, render_material=sapien.render.RenderMaterial(base_color=FLOOR_COLOUR))
+        table = scene.create_actor_builder()
+        hx, hy = cfg.table_half_size
+        half = [hx, hy, 0.375]
+        pose = sapien.Pose([cfg.table_centre_x, 0.0, -0.375])
+        table.add_box_collision(pose, half, material=scene.create_physical_material(0.6, 0.5, 0.0))
+        table.add_box_visual(pose, half, sapien.render.RenderMaterial(base_color=TABLE_COLOUR))
+        self.table = table.build_static(name="table")
+
+    # --- episode set-up -------------------------------------------------------------------
+    def set_objects(self, placements: list[Placement]) -> list[sapien.Entity]:
+        """Replace the objects on the table by ``placements`` (resting on the surface)."""
+        for entity in self.objects:
+            self.scene.remove_entity(entity)
+        self.objects = []
+        for p in placements:
+            entity = build_object_actor(self.scene, p.name, p.colour)
+            entity.set_pose(sapien.Pose([p.x, p.y, 0.001], [math.cos(p.yaw / 2), 0, 0, math.sin(p.yaw / 2)]))
+            self.objects.append(entity)
+        return self.objects
+
+    def reset_arm(self, arm_q: np.ndarray, opening: float) -> None:
+        """Put the arm at rest at ``arm_q`` with the gripper ``opening`` metres wide."""
+        fingers = finger_target(opening)
+        self.robot.set_qpos(np.concatenate([arm_q, [fingers, fingers]]).astype(np.float32))
+        self.robot.set_qvel(np.zeros(self.robot.dof, dtype=np.float32))
+        self._target, self._opening = np.asarray(arm_q, float).copy(), opening
+        self._apply_targets(self._target, opening)
+
+    def raise_object(self, index: int, height: float) -> None:
+        """Lift object ``index`` straight up by ``height`` (episode set-up only)."""
+        entity = self.objects[index]
+        entity.set_pose(sapien.Pose(entity.pose.p + np.array([0.0, 0.0, height]), entity.pose.q))
+
+    def settle(self, seconds: float) -> None:
+        """Run physics without moving the targets, so objects come to rest before recording."""
+        for _ in range(max(1, round(seconds * self.config.physics_hz))):
+            self.scene.step()
+
+    # --- stepping ------------------------------------------------------------------------
+    def advance(self, arm_target: np.ndarray, opening: float) -> None:
+        """Simulate one camera frame, ramping the drive targets linearly to the new ones."""
+        start, start_opening = self._target, self._opening
+        n = self.config.substeps
+        for k in range(1, n + 1):
+            t = k / n
+            self._apply_targets(start + t * (arm_target - start), start_opening + t * (opening - start_opening))
+            self.scene.step()
+        self._target, self._opening = np.asarray(arm_target, float).copy(), float(opening)
+
+    def hold(self) -> None:
+        """Simulate one camera frame with the drive targets unchanged."""
+        self.advance(self._target, self._opening)
+
+    def _apply_targets(self, arm_q: np.ndarray, opening: float) -> None:
+        for joint, q in zip(self._arm_joints, arm_q):
+            joint.set_drive_target(float(q))
+        fingers = finger_target(opening)
+        for joint in self._finger_joints:
+            joint.set_drive_target(fingers)
+
+    def render(self) -> np.ndarray:
+        """The camera picture as uint8 RGB, height x width x 3."""
+        self.scene.update_render()
+        self.camera.take_picture()
+        rgba = self.camera.get_picture("Color")
+        return (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+    # --- readings --------------------------------------------------------------------------
+    def arm_angles(self) -> np.ndarray:
+        """The six arm joint angles in radians (the gripper is not among them)."""
+        return np.asarray(self.robot.get_qpos()[:N_ARM_JOINTS], dtype=np.float64)
+
+    def gripper_opening(self) -> float:
+        """Distance between the finger pads in metres."""
+        return float(FINGER_MIN_GAP + self.robot.get_qpos()[N_ARM_JOINTS:].sum())
+
+    def object_poses(self) -> np.ndarray:
+        """Pose (x, y, z, qw, qx, qy, qz) of each object, in placement order."""
+        return np.array([np.concatenate([e.pose.p, e.pose.q]) for e in self.objects], dtype=np.float64)
+
+    def object_speed(self, index: int) -> float:
+        body = self.objects[index].find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+        return float(np.linalg.norm(body.linear_velocity))
+
+    def gripper_contacts(self, index: int) -> int:
+        """Number of fingers touching object ``index``: 2 means it is held between them."""
+        body = self.objects[index].find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
+        touching = set()
+        for contact in self.scene.get_contacts():
+            bodies = {contact.bodies[0], contact.bodies[1]}
+            if body not in bodies or not any(abs(p.impulse).sum() > 1e-7 for p in contact.points):
+                continue
+            for i, finger in enumerate(self._finger_links):
+                if finger in bodies:
+                    touching.add(i)
+        return len(touching)
