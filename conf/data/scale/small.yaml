@@ -1,0 +1,4 @@
+# A quick scale for smoke runs (test: per test set, 10 per interaction); same aspect ratio.
+# Select with the override data/scale@data=small.
+episodes: {train: 240, val: 60, test: 40}
+image: {width: 128, height: 72}

@@ -1,0 +1,11 @@
+# V1 C1-O9-X A4: only the acted-on object is visible.
+defaults:
+  - common@_here_: study
+  - scale@_here_: study
+  - colours@condition: c1_o9_x
+  - actions@condition: a4
+  - _self_
+
+condition:
+  name: v1_c1_o9_x_a4
+  visible_objects: 1

@@ -1,0 +1,11 @@
+# V2 C1-O9-notX A2: the acted-on object plus one distractor.
+defaults:
+  - common@_here_: study
+  - scale@_here_: study
+  - colours@condition: c1_o9_notx
+  - actions@condition: a2
+  - _self_
+
+condition:
+  name: v2_c1_o9_notx_a2
+  visible_objects: 2

@@ -1,0 +1,11 @@
+# V2 C6-O4 A4: the acted-on object plus one distractor.
+defaults:
+  - common@_here_: study
+  - scale@_here_: study
+  - colours@condition: c6_o4
+  - actions@condition: a4
+  - _self_
+
+condition:
+  name: v2_c6_o4_a4
+  visible_objects: 2

@@ -1,0 +1,1 @@
+"""Dataset conditions and split planning (pure Python; no simulator)."""

@@ -1,0 +1,318 @@
+"""Study conditions and split planning: what each dataset may contain, decided before rendering.
+
+A `Condition` is the study's data-composition knob set (actions, visible objects, colour table,
+held-out and constant interactions), built from Hydra config and validated on construction so
+that an impossible condition fails before any simulator time is spent. `plan_split` turns a
+condition into a list of `EpisodeSpec`s: which interaction (and distractor) each episode shows
+and the seed of its randomness. Every spec depends only on (condition, seed, split, index), so
+rendering the same plan with any number of workers, or a longer plan, repeats the same episodes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import operator
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, VOCABULARY, WORD_ID, sentence_ids
+
+#: Actions a condition may use: every action word except "dropped", which the vocabulary has
+#: but no scripted motion produces.
+ACTIONS: tuple[str, ...] = tuple(a for a in ACTION_WORDS if a != "dropped")
+
+TRAIN = "train"
+VAL = "val"
+TEST_CONSTANT_V1 = "test_constant_v1"
+TEST_GENERALIZATION_V1 = "test_generalization_v1"
+TEST_CONSTANT_V2 = "test_constant_v2"
+TEST_GENERALIZATION_V2 = "test_generalization_v2"
+TRAINING_SPLITS: tuple[str, ...] = (TRAIN, VAL)
+TEST_SPLITS: tuple[str, ...] = (TEST_CONSTANT_V1, TEST_GENERALIZATION_V1, TEST_CONSTANT_V2, TEST_GENERALIZATION_V2)
+SPLITS: tuple[str, ...] = TRAINING_SPLITS + TEST_SPLITS
+
+#: An object as it appears on the table: (colour, object).
+Appearance = tuple[str, str]
+
+#: Canonical order of interactions: by word ids (action, colour, object).
+_by_ids = operator.attrgetter("ids")
+
+
+class HeldOutLeakError(ValueError):
+    """A training or validation set contains a held-out interaction: the study would be void."""
+
+
+class Interaction(NamedTuple):
+    """One interaction, in the teacher's word order: action, colour, object."""
+
+    action: str
+    colour: str
+    obj: str
+
+    @property
+    def sentence(self) -> str:
+        """The teacher's sentence as text, e.g. "pushed left yellow banana"."""
+        return " ".join(self)
+
+    @property
+    def ids(self) -> tuple[int, int, int]:
+        """Word ids of the sentence, in spoken order."""
+        return sentence_ids(*self)
+
+    @property
+    def appearance(self) -> Appearance:
+        """The acted-on object as it looks: (colour, object)."""
+        return self.colour, self.obj
+
+    @classmethod
+    def of(cls, item: Iterable[Any]) -> Interaction:
+        """Interaction from 3 words or 3 word ids (action, colour, object), validated.
+
+        Word ids may be any integer type (Python, numpy or 0-d torch integers), so loaded
+        datasets can be checked without converting them first.
+        """
+        bad = ValueError(f"expected 3 words or 3 word ids (action, colour, object), got {item!r}")
+        try:
+            values = [] if isinstance(item, str) else list(item)
+        except TypeError:
+            raise bad from None
+        if len(values) != 3:
+            raise bad
+        if all(isinstance(w, str) for w in values):
+            words = tuple(values)
+        else:
+            try:
+                ids = [operator.index(w) for w in values]
+            except TypeError:
+                raise bad from None
+            if not all(0 <= i < len(VOCABULARY) for i in ids):
+                raise ValueError(f"word ids {ids} out of range 0..{len(VOCABULARY) - 1}")
+            words = tuple(VOCABULARY[i] for i in ids)
+        sentence_ids(*words)  # raises on a word of the wrong kind, listing the valid ones
+        return cls(*words)
+
+
+def _word_list(value: Any, what: str, allowed: Sequence[str]) -> tuple[str, ...]:
+    """A non-empty, duplicate-free list of allowed words, in vocabulary order."""
+    if isinstance(value, str) or not isinstance(value, Iterable):
+        raise ValueError(f"{what} must be a list of words, got {value!r}")
+    words = [str(w) for w in value]
+    if not words:
+        raise ValueError(f"{what} is empty; choose from: {', '.join(allowed)}")
+    for w in words:
+        if w not in allowed:
+            raise ValueError(f"unknown word {w!r} in {what}; allowed: {', '.join(allowed)}")
+    duplicates = sorted({w for w in words if words.count(w) > 1})
+    if duplicates:
+        raise ValueError(f"{what} lists {', '.join(map(repr, duplicates))} more than once")
+    return tuple(sorted(words, key=WORD_ID.__getitem__))
+
+
+def _require_two_appearances(pool: Sequence[Appearance], what: str) -> None:
+    """A distractor must differ from the target in object or colour, so V2 needs two looks."""
+    if len(set(pool)) < 2:
+        raise ValueError(
+            f"{what} has only {len(set(pool))} (colour, object) combination(s) {sorted(set(pool))}; "
+            "two visible objects need a distractor that differs from the target in object or colour"
+        )
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A study condition, validated on construction; lists are kept in vocabulary order.
+
+    Built by Hydra (``_target_: mmlang.data.conditions.Condition``) or from ``to_dict()``;
+    any sequences and mappings (including OmegaConf containers) are accepted and normalised
+    to tuples, so equal conditions compare equal however their config listed them.
+    """
+
+    name: str
+    actions: tuple[str, ...]
+    visible_objects: int
+    colours: dict[str, tuple[str, ...]] = field(hash=False)
+    held_out: tuple[Interaction, ...] = ()
+    constant: tuple[Interaction, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"condition name must be a non-empty string, got {self.name!r}")
+        where = f"condition {self.name!r}"
+        if type(self.visible_objects) is not int or self.visible_objects not in (1, 2):
+            raise ValueError(f"{where}: visible_objects must be 1 or 2, got {self.visible_objects!r}")
+        object.__setattr__(self, "actions", _word_list(self.actions, f"{where} actions", ACTIONS))
+        object.__setattr__(self, "colours", self._checked_colours(where))
+        for kind in ("held_out", "constant"):
+            object.__setattr__(self, kind, self._checked_interactions(kind, where))
+        both = sorted(set(self.held_out) & set(self.constant), key=_by_ids)
+        if both:
+            raise ValueError(
+                f"{where}: constant interactions must be trained on, but these are also held out: "
+                + ", ".join(i.sentence for i in both)
+            )
+        if not self.training_combinations():
+            raise ValueError(f"{where}: no training combinations left; every allowed interaction is held out")
+        if self.visible_objects == 2:
+            _require_two_appearances(self.appearances(), f"{where} (visible_objects=2): the colour table")
+
+    def _checked_colours(self, where: str) -> dict[str, tuple[str, ...]]:
+        if not isinstance(self.colours, Mapping) or not self.colours:
+            raise ValueError(f"{where}: colours must be a non-empty mapping object -> list of colours")
+        objects = _word_list(self.colours.keys(), f"{where} colour-table objects", OBJECT_WORDS)
+        return {o: _word_list(self.colours[o], f"{where} colours of {o!r}", COLOUR_WORDS) for o in objects}
+
+    def _checked_interactions(self, kind: str, where: str) -> tuple[Interaction, ...]:
+        """Interactions of ``kind``, each one this condition can actually show."""
+        label = kind.replace("_", "-")
+        items = getattr(self, kind)
+        if isinstance(items, str) or not isinstance(items, Iterable):
+            raise ValueError(f"{where}: {kind} must be a list of (action, colour, object) triples, got {items!r}")
+        checked: list[Interaction] = []
+        for item in items:
+            try:
+                i = Interaction.of(item)
+            except ValueError as e:
+                raise ValueError(f"{where}: {label} interaction {item!r}: {e}") from None
+            if i.action not in self.actions:
+                problem = f"action {i.action!r} is not among the condition's actions ({', '.join(self.actions)})"
+            elif i.obj not in self.colours:
+                problem = f"object {i.obj!r} is not in the colour table (objects: {', '.join(self.colours)})"
+            elif i.colour not in self.colours[i.obj]:
+                problem = f"{i.obj!r} cannot be {i.colour!r} (allowed colours: {', '.join(self.colours[i.obj])})"
+            elif i in checked:
+                problem = "listed more than once"
+            else:
+                checked.append(i)
+                continue
+            raise ValueError(f"{where}: {label} interaction {i.sentence!r}: {problem}")
+        return tuple(sorted(checked, key=_by_ids))
+
+    def appearances(self) -> list[Appearance]:
+        """Every (colour, object) the colour table allows: the V2 training distractor pool."""
+        return [(c, o) for o in self.colours for c in self.colours[o]]
+
+    def test_appearances(self) -> list[Appearance]:
+        """The test objects in their test colours: the V2 test-set distractor pool."""
+        tested = {i.appearance for i in self.held_out + self.constant}
+        return [a for a in self.appearances() if a in tested]
+
+    def training_combinations(self) -> list[Interaction]:
+        """All allowed (action, colour, object) triples except the held-out ones, in id order."""
+        held_out = set(self.held_out)
+        combos = (Interaction(a, c, o) for a in self.actions for c, o in self.appearances())
+        return sorted((i for i in combos if i not in held_out), key=_by_ids)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain, canonically ordered JSON-ready form; ``Condition(**d)`` rebuilds it."""
+        return {
+            "actions": list(self.actions),
+            "colours": {o: list(self.colours[o]) for o in sorted(self.colours)},
+            "constant": [list(i) for i in self.constant],
+            "held_out": [list(i) for i in self.held_out],
+            "name": self.name,
+            "visible_objects": self.visible_objects,
+        }
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """What one episode shows; ``distractor`` is the second object's (colour, object) in V2."""
+
+    index: int
+    split: str
+    interaction: Interaction
+    distractor: Appearance | None
+    episode_seed: int
+
+
+def _stable_int(*parts: Any) -> int:
+    """63-bit hash of JSON-able parts, identical across processes and Python versions."""
+    digest = hashlib.blake2b(json.dumps(parts).encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "big") >> 1
+
+
+def _shuffled(interactions: Iterable[Interaction], *salt: Any) -> list[Interaction]:
+    """A permutation fixed by ``salt``: sorted by a stable hash, so no RNG implementation matters."""
+    return sorted(interactions, key=lambda i: (_stable_int(*salt, i.sentence), i.ids))
+
+
+def episode_seed(seed: int, split: str, index: int) -> int:
+    """Seed of one episode's randomness, a function of (seed, split, index) only."""
+    return _stable_int("episode", seed, split, index)
+
+
+def _split_interactions(condition: Condition, split: str) -> list[Interaction]:
+    if split in TRAINING_SPLITS:
+        return condition.training_combinations()
+    constant = split.startswith("test_constant")
+    interactions = list(condition.constant if constant else condition.held_out)
+    if not interactions:
+        kind = "constant" if constant else "held-out"
+        raise ValueError(f"condition {condition.name!r} has no {kind} interactions, so split {split!r} is empty")
+    return interactions
+
+
+def _distractor_pool(condition: Condition, split: str) -> list[Appearance] | None:
+    """Where the split's distractors come from; None when only the target is visible."""
+    if split in TRAINING_SPLITS:
+        return condition.appearances() if condition.visible_objects == 2 else None
+    if split.endswith("_v1"):
+        return None
+    pool = condition.test_appearances()
+    _require_two_appearances(pool, f"condition {condition.name!r}: the test objects of split {split!r}")
+    return pool
+
+
+def plan_split(condition: Condition, split: str, n_episodes: int, seed: int) -> list[EpisodeSpec]:
+    """The episodes of one split: balanced over its interactions, shuffled and seeded by ``seed``.
+
+    Episodes come in rounds, each a seeded permutation of all the split's interactions, so any
+    count is balanced to within one (the seed picks which interactions get the extra episode)
+    and the plan for n episodes is the first n of any longer plan. Train/val use the condition's
+    training combinations and its own visibility; test splits use its constant or held-out
+    interactions and the visibility in their name, independent of the condition's.
+    """
+    if split not in SPLITS:
+        raise ValueError(f"unknown split {split!r}; valid splits: {', '.join(SPLITS)}")
+    seed, n_episodes = operator.index(seed), operator.index(n_episodes)
+    if n_episodes < 0:
+        raise ValueError(f"n_episodes must be >= 0, got {n_episodes}")
+    interactions = _split_interactions(condition, split)
+    pool = _distractor_pool(condition, split)
+    order: list[Interaction] = []
+    for round_ in range(-(-n_episodes // len(interactions))):
+        order += _shuffled(interactions, "round", seed, split, round_)
+    specs = []
+    for index, interaction in enumerate(order[:n_episodes]):
+        distractor = None
+        if pool is not None:
+            candidates = [a for a in pool if a != interaction.appearance]
+            distractor = candidates[_stable_int("distractor", seed, split, index) % len(candidates)]
+        specs.append(EpisodeSpec(index, split, interaction, distractor, episode_seed(seed, split, index)))
+    if split in TRAINING_SPLITS:
+        assert_no_held_out(condition, specs)
+    return specs
+
+
+def assert_no_held_out(condition: Condition, items: Iterable[EpisodeSpec | Iterable[Any]]) -> None:
+    """Raise `HeldOutLeakError` if any item is one of the condition's held-out interactions.
+
+    ``items`` may mix `EpisodeSpec`s, `Interaction`s, and (action, colour, object) triples of
+    words or of word ids, so the loader can check data read back from disk as well as plans.
+    """
+    held_out = set(condition.held_out)
+    counts = Counter(
+        i for i in (item.interaction if isinstance(item, EpisodeSpec) else Interaction.of(item) for item in items)
+        if i in held_out
+    )
+    if counts:
+        leaks = ", ".join(f"{i.sentence} (x{n})" for i, n in sorted(counts.items(), key=lambda kv: _by_ids(kv[0])))
+        raise HeldOutLeakError(f"held-out interactions of condition {condition.name!r} found: {leaks}")
+
+
+def split_counts(specs: Iterable[EpisodeSpec]) -> dict[str, int]:
+    """Episodes per interaction sentence, in id order: for metadata and dataset cards."""
+    counts = Counter(s.interaction for s in specs)
+    return {i.sentence: counts[i] for i in sorted(counts, key=_by_ids)}

@@ -1,0 +1,304 @@
+"""The condition layer: shipped configs, validation, balanced seeded splits, the leave-out guarantee."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+
+from mmlang.data.conditions import (
+    SPLITS,
+    TEST_CONSTANT_V1,
+    TEST_CONSTANT_V2,
+    TEST_GENERALIZATION_V1,
+    TEST_GENERALIZATION_V2,
+    TEST_SPLITS,
+    TRAINING_SPLITS,
+    Condition,
+    EpisodeSpec,
+    HeldOutLeakError,
+    Interaction,
+    assert_no_held_out,
+    episode_seed,
+    plan_split,
+    split_counts,
+)
+from mmlang.language import COLOUR_WORDS, WORD_ID
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+STUDY_CONDITIONS = sorted(
+    f"v{v}_{table}_a{a}"
+    for v in (1, 2)
+    for table in ("c1_o4", "c1_o9_notx", "c1_o9_x", "c6_o4", "c6_o9_notx")
+    for a in (2, 4)
+)
+HELD_OUT = (
+    Interaction("pushed left", "yellow", "banana"),
+    Interaction("pushed left", "white", "football"),
+    Interaction("pushed right", "brown", "bottle"),
+    Interaction("pushed right", "red", "ring"),
+)
+CONSTANT = (
+    Interaction("pushed right", "yellow", "banana"),
+    Interaction("pushed right", "white", "football"),
+    Interaction("pushed left", "brown", "bottle"),
+    Interaction("pushed left", "red", "ring"),
+)
+TEST_APPEARANCES = {("yellow", "banana"), ("white", "football"), ("brown", "bottle"), ("red", "ring")}
+
+
+def compose_data(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose(config_name=None, overrides=list(overrides)).data
+
+
+@pytest.fixture(scope="module")
+def composed() -> dict:
+    return {name: compose_data(f"+data={name}") for name in STUDY_CONDITIONS}
+
+
+@pytest.fixture(scope="module")
+def conditions(composed) -> dict[str, Condition]:
+    return {name: instantiate(data.condition) for name, data in composed.items()}
+
+
+def small(**changes) -> dict:
+    """Keyword arguments of a valid C1-O4 A2 V1 condition, with ``changes`` applied."""
+    kwargs = dict(
+        name="t",
+        actions=["pushed left", "pushed right"],
+        visible_objects=1,
+        colours={"banana": ["yellow"], "football": ["white"], "bottle": ["brown"], "ring": ["red"]},
+        held_out=[list(i) for i in HELD_OUT],
+        constant=[list(i) for i in CONSTANT],
+    )
+    return kwargs | changes
+
+
+def test_shipped_conditions_are_exactly_the_study_ones():
+    assert sorted(p.stem for p in (CONF / "data").glob("*.yaml")) == STUDY_CONDITIONS
+
+
+def test_every_shipped_condition_composes_and_instantiates(composed, conditions):
+    for name, c in conditions.items():
+        assert isinstance(c, Condition) and c.name == name
+        assert c.visible_objects == int(name[1])
+        assert set(c.held_out) == set(HELD_OUT) and set(c.constant) == set(CONSTANT)
+        assert set(CONSTANT) <= set(c.training_combinations())
+        data = composed[name]
+        assert dict(data.episodes) == {"train": 5000, "val": 2500, "test": 2000}
+        assert dict(data.image) == {"width": 398, "height": 224}
+        assert data.seed == 0
+
+
+def test_small_scale_overrides_sizes_only():
+    data = compose_data("+data=v1_c6_o4_a4", "data/scale@data=small")
+    assert dict(data.episodes) == {"train": 240, "val": 60, "test": 40}
+    assert dict(data.image) == {"width": 128, "height": 72}
+    assert instantiate(data.condition) == instantiate(compose_data("+data=v1_c6_o4_a4").condition)
+
+
+def test_colour_tables_and_actions(conditions):
+    c6 = set(COLOUR_WORDS)
+    for name, c in conditions.items():
+        objects = set(c.colours)
+        assert len(objects) == (4 if "_o4" in name else 9)
+        if "_c6_" in name:
+            assert all(set(cs) == c6 for cs in c.colours.values())
+        else:
+            assert all(len(cs) == 1 for cs in c.colours.values())
+        pushes = {"pushed left", "pushed right"}
+        assert set(c.actions) == (pushes if name.endswith("_a2") else pushes | {"picked up", "put down"})
+        assert {i.action for i in c.training_combinations()} <= set(c.actions)
+    notx = conditions["v1_c1_o9_notx_a4"].colours
+    assert notx == {
+        "apple": ("red",), "banana": ("yellow",), "cup": ("yellow",), "football": ("white",), "book": ("brown",),
+        "star": ("white",), "bottle": ("brown",), "pylon": ("yellow",), "ring": ("red",),
+    }  # fmt: skip
+
+
+def test_x_table_colours_are_exclusive_to_test_objects(conditions):
+    colours = conditions["v1_c1_o9_x_a4"].colours
+    test_objects = {o for _, o in TEST_APPEARANCES}
+    assert {(cs[0], o) for o, cs in colours.items() if o in test_objects} == TEST_APPEARANCES
+    test_colours = {c for c, _ in TEST_APPEARANCES}
+    others = {c for o, cs in colours.items() if o not in test_objects for c in cs}
+    assert others <= {"green", "blue"} and not others & test_colours
+
+
+@pytest.mark.parametrize("split", TRAINING_SPLITS)
+def test_no_held_out_interaction_in_training_splits(conditions, split):
+    for c in conditions.values():
+        specs = plan_split(c, split, 1000, seed=3)
+        assert not {s.interaction for s in specs} & set(HELD_OUT)
+        assert {s.interaction for s in specs} == set(c.training_combinations())
+
+
+def test_leak_check_accepts_words_ids_and_specs(conditions):
+    c = conditions["v1_c6_o4_a2"]
+    leak = Interaction("pushed left", "yellow", "banana")
+    fine = ("pushed right", "yellow", "banana")
+    assert_no_held_out(c, [fine, [WORD_ID[w] for w in fine], *plan_split(c, "train", 50, 0)])
+    for item in (leak, list(leak.ids), EpisodeSpec(0, "train", leak, None, 0)):
+        with pytest.raises(HeldOutLeakError, match="pushed left yellow banana"):
+            assert_no_held_out(c, [fine, item])
+    with pytest.raises(ValueError, match="unknown object"):
+        assert_no_held_out(c, [("pushed left", "yellow", "pushed right")])
+
+
+def test_splits_are_balanced_when_not_a_multiple(conditions):
+    for c in conditions.values():
+        for split in SPLITS:
+            n = 4 * len(c.training_combinations()) + 3 if split in TRAINING_SPLITS else 4 * 5 + 3
+            counts = split_counts(plan_split(c, split, n, seed=1))
+            assert sum(counts.values()) == n and max(counts.values()) - min(counts.values()) <= 1
+
+
+def test_which_interactions_get_the_extra_episode_depends_on_the_seed(conditions):
+    c = conditions["v1_c6_o9_notx_a4"]
+    plans = [split_counts(plan_split(c, "train", 300, seed)) for seed in range(4)]
+    assert len({frozenset(k for k, n in counts.items() if n == 2) for counts in plans}) > 1
+
+
+@pytest.mark.parametrize(
+    ("split", "expected"),
+    [(TEST_CONSTANT_V1, CONSTANT), (TEST_CONSTANT_V2, CONSTANT),
+     (TEST_GENERALIZATION_V1, HELD_OUT), (TEST_GENERALIZATION_V2, HELD_OUT)],
+)  # fmt: skip
+def test_test_sets_hold_exactly_their_four_interactions_equally(conditions, split, expected):
+    sentences = sorted(i.sentence for i in expected)
+    for c in conditions.values():
+        counts = split_counts(plan_split(c, split, 200, seed=0))
+        assert sorted(counts) == sentences and set(counts.values()) == {50}
+    study = split_counts(plan_split(conditions["v2_c6_o9_notx_a4"], split, 2000, seed=0))
+    assert sorted(study) == sentences and set(study.values()) == {500}
+
+
+def test_test_sets_are_shared_by_every_condition(conditions):
+    for split in TEST_SPLITS:
+        plans = {tuple(plan_split(c, split, 40, seed=7)) for c in conditions.values()}
+        assert len(plans) == 1
+
+
+def test_distractors(conditions):
+    for name, c in conditions.items():
+        for split in SPLITS:
+            specs = plan_split(c, split, 400, seed=2)
+            v2 = split.endswith("_v2") or (split in TRAINING_SPLITS and c.visible_objects == 2)
+            if not v2:
+                assert all(s.distractor is None for s in specs)
+                continue
+            pool = set(c.appearances()) if split in TRAINING_SPLITS else TEST_APPEARANCES
+            assert all(s.distractor in pool and s.distractor != s.interaction.appearance for s in specs)
+            if len(pool) > 2:  # the draw varies, not one fixed partner per target
+                assert len({(s.interaction, s.distractor) for s in specs}) > len({s.interaction for s in specs})
+
+
+def test_distractor_may_share_object_or_colour():
+    c = Condition(**small(visible_objects=2, colours={"banana": ["yellow", "red"], "ring": ["red"]}, held_out=[],
+                          constant=[]))  # fmt: skip
+    pairs = {(s.interaction.appearance, s.distractor) for s in plan_split(c, "train", 200, 0)}
+    assert (("yellow", "banana"), ("red", "banana")) in pairs  # same object, other colour
+    assert (("red", "ring"), ("red", "banana")) in pairs  # same colour, other object
+
+
+def test_episodes_depend_only_on_seed_split_and_index(conditions):
+    c = conditions["v2_c6_o4_a4"]
+    for split in ("train", TEST_GENERALIZATION_V2):
+        full = plan_split(c, split, 500, seed=5)
+        assert plan_split(c, split, 500, seed=5) == full
+        assert plan_split(c, split, 137, seed=5) == full[:137]
+        assert [s.episode_seed for s in full] == [episode_seed(5, split, i) for i in range(500)]
+        assert len({s.episode_seed for s in full}) == 500
+        other = plan_split(c, split, 500, seed=6)
+        assert [s.interaction for s in other] != [s.interaction for s in full]
+        assert not {s.episode_seed for s in other} & {s.episode_seed for s in full}
+    assert episode_seed(5, "train", 0) != episode_seed(5, "val", 0)
+    assert episode_seed(0, "train", 0) == 6473194084898978838  # stable across processes and versions
+
+
+def test_split_order_is_shuffled(conditions):
+    c = conditions["v1_c6_o4_a4"]
+    order = [s.interaction for s in plan_split(c, "train", len(c.training_combinations()), 0)]
+    assert sorted(order, key=lambda i: i.ids) == c.training_combinations() != order
+
+
+def test_unknown_split_and_bad_sizes(conditions):
+    c = conditions["v1_c1_o4_a2"]
+    with pytest.raises(ValueError, match="unknown split 'test'.*test_generalization_v2"):
+        plan_split(c, "test", 10, 0)
+    with pytest.raises(ValueError, match="n_episodes"):
+        plan_split(c, "train", -1, 0)
+    assert plan_split(c, "train", 0, 0) == []
+    empty = Condition(**small(held_out=[]))
+    with pytest.raises(ValueError, match="no held-out interactions"):
+        plan_split(empty, TEST_GENERALIZATION_V1, 10, 0)
+
+
+def test_to_dict_is_canonical_and_round_trips(conditions):
+    for c in conditions.values():
+        d = c.to_dict()
+        assert json.loads(json.dumps(d)) == d
+        assert Condition(**d) == c
+    shuffled = small(actions=["pushed right", "pushed left"], held_out=[list(i) for i in reversed(sorted(HELD_OUT))])
+    assert json.dumps(Condition(**shuffled).to_dict()) == json.dumps(Condition(**small()).to_dict())
+
+
+def test_interaction_words_and_ids():
+    i = Interaction("pushed left", "yellow", "banana")
+    assert i.sentence == "pushed left yellow banana"
+    assert i.ids == (WORD_ID["pushed left"], WORD_ID["yellow"], WORD_ID["banana"])
+    assert Interaction.of(i.ids) == Interaction.of(list(i)) == i
+    with pytest.raises(ValueError, match="3 words"):
+        Interaction.of("pushed left yellow banana")
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"actions": ["pushed left", "jumped"]}, r"unknown word 'jumped' in .* actions; allowed: put down"),
+        ({"actions": ["dropped"]}, "unknown word 'dropped'"),
+        ({"actions": []}, "actions is empty"),
+        ({"actions": "pushed left"}, "must be a list of words"),
+        ({"colours": {"banana": ["yellow"], "apples": ["red"]}}, "unknown word 'apples' in .*objects"),
+        ({"colours": {"banana": ["yelow"]}}, r"unknown word 'yelow' in .*colours of 'banana'"),
+        ({"colours": {"banana": []}}, "colours of 'banana' is empty"),
+        ({"colours": {"banana": ["red", "red"]}}, "'red' more than once"),
+        ({"visible_objects": 3}, "visible_objects must be 1 or 2, got 3"),
+        ({"visible_objects": True}, "visible_objects must be 1 or 2"),
+        ({"colours": {"banana": ["red"], "football": ["white"], "bottle": ["brown"], "ring": ["red"]}},
+         r"held-out interaction 'pushed left yellow banana': 'banana' cannot be 'yellow' \(allowed colours: red\)"),
+        ({"actions": ["pushed right"]},
+         "held-out interaction 'pushed left yellow banana': action 'pushed left' is not among the condition's actions"),
+        ({"colours": {"banana": ["yellow"]}}, "held-out interaction .*object 'football' is not in the colour table"),
+        ({"constant": [["pushed right", "yellow", "banana"], ["pushed right", "red", "ring"]]},
+         "also held out: pushed right red ring"),
+        ({"constant": [["pushed right", "yellow", "banana"]] * 2}, "listed more than once"),
+        ({"held_out": [["pushed left", "yellow"]]}, "expected 3 words"),
+        ({"held_out": [["pushed left", "banana", "yellow"]]}, "unknown colour 'banana'"),
+        ({"colours": {"banana": ["yellow"]}, "actions": ["pushed left"], "constant": [],
+          "held_out": [["pushed left", "yellow", "banana"]]}, "no training combinations"),
+        ({"visible_objects": 2, "colours": {"banana": ["yellow"]}, "held_out": [], "constant": []},
+         r"visible_objects=2.*only 1 \(colour, object\) combination"),
+        ({"name": ""}, "non-empty string"),
+    ],
+)  # fmt: skip
+def test_impossible_conditions_fail_naming_the_problem(changes, message):
+    with pytest.raises(ValueError, match=message):
+        Condition(**small(**changes))
+
+
+def test_v2_test_sets_need_two_test_appearances():
+    c = Condition(**small(colours={"banana": ["yellow", "red"]}, held_out=[["pushed left", "yellow", "banana"]],
+                          constant=[["pushed right", "yellow", "banana"]]))  # fmt: skip
+    assert plan_split(c, TEST_GENERALIZATION_V1, 4, 0)
+    with pytest.raises(ValueError, match="test objects of split 'test_generalization_v2'.*distractor"):
+        plan_split(c, TEST_GENERALIZATION_V2, 4, 0)
+
+
+def test_two_objects_of_one_class_in_two_colours_allow_v2():
+    c = Condition(**small(visible_objects=2, colours={"banana": ["yellow", "red"]}, held_out=[], constant=[]))
+    assert {s.distractor for s in plan_split(c, "train", 20, 0)} == {("yellow", "banana"), ("red", "banana")}
