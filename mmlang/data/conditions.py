@@ -10,14 +10,13 @@ rendering the same plan with any number of workers, or a longer plan, repeats th
 
 from __future__ import annotations
 
-import hashlib
-import json
 import operator
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
+from mmlang.seeding import stable_hash
 from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, VOCABULARY, WORD_ID, sentence_ids
 
 #: Actions a condition may use: every action word except "dropped", which the vocabulary has
@@ -227,20 +226,14 @@ class EpisodeSpec:
     episode_seed: int
 
 
-def _stable_int(*parts: Any) -> int:
-    """63-bit hash of JSON-able parts, identical across processes and Python versions."""
-    digest = hashlib.blake2b(json.dumps(parts).encode(), digest_size=8).digest()
-    return int.from_bytes(digest, "big") >> 1
-
-
 def _shuffled(interactions: Iterable[Interaction], *salt: Any) -> list[Interaction]:
     """A permutation fixed by ``salt``: sorted by a stable hash, so no RNG implementation matters."""
-    return sorted(interactions, key=lambda i: (_stable_int(*salt, i.sentence), i.ids))
+    return sorted(interactions, key=lambda i: (stable_hash(*salt, i.sentence), i.ids))
 
 
 def episode_seed(seed: int, split: str, index: int) -> int:
     """Seed of one episode's randomness, a function of (seed, split, index) only."""
-    return _stable_int("episode", seed, split, index)
+    return stable_hash("episode", seed, split, index)
 
 
 def _split_interactions(condition: Condition, split: str) -> list[Interaction]:
@@ -289,7 +282,7 @@ def plan_split(condition: Condition, split: str, n_episodes: int, seed: int) -> 
         distractor = None
         if pool is not None:
             candidates = [a for a in pool if a != interaction.appearance]
-            distractor = candidates[_stable_int("distractor", seed, split, index) % len(candidates)]
+            distractor = candidates[stable_hash("distractor", seed, split, index) % len(candidates)]
         specs.append(EpisodeSpec(index, split, interaction, distractor, episode_seed(seed, split, index)))
     if split in TRAINING_SPLITS:
         assert_no_held_out(condition, specs)

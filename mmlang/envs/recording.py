@@ -6,7 +6,6 @@ retried with a fresh placement; it is never recorded as a success.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -16,6 +15,7 @@ from tensordict import TensorDict, TensorDictBase
 from mmlang.envs.scripted import ScriptedController
 from mmlang.envs.tabletop_env import TabletopEnv
 from mmlang.language import NA, WORD_ID, sentence_ids
+from mmlang.seeding import stable_hash
 
 #: Per-frame keys kept in a recorded episode.
 FRAME_KEYS = ("pixels", "joints", "gripper", "word", "object_pose")
@@ -36,8 +36,7 @@ class Recording:
 
 def attempt_seed(episode_seed: int, attempt: int) -> int:
     """Seed of retry ``attempt`` of an episode: a stable hash, independent of the process."""
-    digest = hashlib.blake2b(f"{episode_seed}/{attempt}".encode(), digest_size=8).digest()
-    return int.from_bytes(digest, "little") >> 2
+    return stable_hash("attempt", episode_seed, attempt)
 
 
 def record(env: TabletopEnv, controller: ScriptedController, interaction: Sequence[str],
