@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from mmlang.actions.base import TRAVEL_HEIGHT, Action, Outcome, Target, Waypoint
 
-#: How far the fingers open beyond the object, and how far past it they squeeze.
+#: How far the fingers open beyond the object before closing on it.
 CLEARANCE = 0.03
-SQUEEZE = 0.02
+#: Closing aims the fingers fully shut: they stop on the object and the drives' force
+#: limit sets the grip, whatever the object's width at the grasp height.
+CLOSED = 0.0
 #: Height of the object's base above the table when it counts as lifted / carried.
 LIFT = 0.05
 CARRY_HEIGHT = 0.09
@@ -16,17 +18,13 @@ def grasp_opening(target: Target) -> float:
     return target.geometry.width_along_grasp + CLEARANCE
 
 
-def squeeze_opening(target: Target) -> float:
-    return max(0.0, target.geometry.width_along_grasp - SQUEEZE)
-
-
 class PickUp(Action):
     word = "picked up"
 
     def plan(self, target: Target) -> list[Waypoint]:
         x, y = target.position[:2]
         yaw, h = target.grip_yaw, target.grasp_height
-        wide, tight = grasp_opening(target), squeeze_opening(target)
+        wide, tight = grasp_opening(target), CLOSED
         return [
             Waypoint((x, y, TRAVEL_HEIGHT), yaw, wide, 1.2),
             Waypoint((x, y, h), yaw, wide, 0.8),
@@ -50,7 +48,7 @@ class PutDown(Action):
     def plan(self, target: Target) -> list[Waypoint]:
         x, y = target.position[:2]
         yaw, h = target.grip_yaw, target.grasp_height
-        tight, wide = squeeze_opening(target), grasp_opening(target)
+        tight, wide = CLOSED, grasp_opening(target)
         return [
             Waypoint((x, y, h + 0.004), yaw, tight, 1.2),
             Waypoint((x, y, h + 0.004), yaw, wide, 0.6),

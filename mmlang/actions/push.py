@@ -16,7 +16,7 @@ class Push(Action):
     """Push along ``sign`` times the camera's left; the object must move at least ``min_shift``."""
 
     sign: ClassVar[float]
-    push_distance = 0.08
+    push_distance = 0.10
     min_shift = 0.03
     approach_gap = 0.025
 

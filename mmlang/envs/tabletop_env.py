@@ -18,7 +18,7 @@ from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from mmlang.actions import Outcome, action_for
-from mmlang.actions.grasp import CARRY_HEIGHT, squeeze_opening
+from mmlang.actions.grasp import CARRY_HEIGHT, CLOSED
 from mmlang.envs.scripted import target_from_state
 from mmlang.language import NA, VOCABULARY, WORD_ID, sentence_ids, speech_schedule
 from mmlang.sim import RENDERER
@@ -66,7 +66,7 @@ class TabletopEnv(EnvBase):
         self.distractor = distractor
         self.max_frames = max_frames
         self.renderer = RENDERER
-        self.tabletop = Tabletop(self.world)
+        self.tabletop: Tabletop | None = None  # rebuilt by every reset
         self.kinematics = ArmKinematics()
         self.home_q = self.kinematics.solve(top_down_tcp(self.world.home_tool, np.pi / 2),
                                             np.array([0.0, 0.3, 0.6, 0.0, 1.0, 0.0]))
@@ -127,6 +127,9 @@ class TabletopEnv(EnvBase):
         rng = np.random.default_rng(episode_seed)
         objects = [(obj, colour)] + ([(distractor[1], distractor[0])] if distractor else [])
         placements = sample_placements(rng, self.world, objects)
+        # A fresh world per episode (about 3 ms): PhysX keeps state across removed actors, and
+        # an episode's bytes must not depend on the episodes simulated before it.
+        self.tabletop = Tabletop(self.world)
         self.tabletop.set_objects(placements)
         self.tabletop.reset_arm(self.home_q, self.world.home_opening)
         self._action = action_for(action_word)
@@ -153,7 +156,7 @@ class TabletopEnv(EnvBase):
         arm_q = self.kinematics.solve(top_down_tcp(tool, target.grip_yaw), self.home_q)
         self.tabletop.reset_arm(arm_q, target.geometry.width_along_grasp)
         self.tabletop.raise_object(0, CARRY_HEIGHT)
-        self.tabletop.advance(arm_q, squeeze_opening(target))
+        self.tabletop.advance(arm_q, CLOSED)
 
     def _outcome(self) -> Outcome:
         pose = self.tabletop.object_poses()[0]

@@ -19,6 +19,7 @@ from mmlang.sim.robot import FINGER_MIN_GAP, N_ARM_JOINTS, build_arm, finger_tar
 
 TABLE_COLOUR = (0.42, 0.42, 0.44, 1.0)
 FLOOR_COLOUR = (0.25, 0.25, 0.27, 1.0)
+WALL_COLOUR = (0.62, 0.66, 0.72, 1.0)
 
 
 @dataclass(frozen=True)
@@ -27,9 +28,9 @@ class CameraConfig:
 
     width: int = 398
     height: int = 224
-    fovy_deg: float = 42.0
-    position: tuple[float, float, float] = (0.88, 0.0, 0.40)
-    look_at: tuple[float, float, float] = (0.18, 0.0, 0.06)
+    fovy_deg: float = 48.0
+    position: tuple[float, float, float] = (0.86, 0.0, 0.46)
+    look_at: tuple[float, float, float] = (0.14, 0.0, 0.15)
     shader: str = "minimal"
 
 
@@ -42,8 +43,8 @@ class WorldConfig:
     physics_hz: float = 250.0
     play_x: tuple[float, float] = (0.20, 0.33)
     play_y: tuple[float, float] = (-0.13, 0.13)
-    table_half_size: tuple[float, float] = (0.45, 0.55)
-    table_centre_x: float = 0.25
+    table_half_size: tuple[float, float] = (0.5, 0.6)
+    table_centre_x: float = 0.2
     #: Tool position at rest between interactions (above the play area, fingers open).
     home_tool: tuple[float, float, float] = (0.20, 0.0, 0.20)
     home_opening: float = 0.06
@@ -143,6 +144,10 @@ class Tabletop:
         table.add_box_collision(pose, half, material=scene.create_physical_material(0.6, 0.5, 0.0))
         table.add_box_visual(pose, half, sapien.render.RenderMaterial(base_color=TABLE_COLOUR))
         self.table = table.build_static(name="table")
+        wall = scene.create_actor_builder()
+        wall.add_box_visual(sapien.Pose([cfg.table_centre_x - hx - 0.3, 0.0, 0.5]), [0.02, 2.0, 1.5],
+                            sapien.render.RenderMaterial(base_color=WALL_COLOUR))
+        wall.build_static(name="wall")
 
     # --- episode set-up -------------------------------------------------------------------
     def set_objects(self, placements: list[Placement]) -> list[sapien.Entity]:

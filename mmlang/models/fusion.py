@@ -1,0 +1,244 @@
+"""The study's network as a LightningModule: encoders -> concatenation -> recurrent core -> words.
+
+Language modes (how the word input is fed, named in every metric key):
+
+- ``teacher_forced``: the (masked) target word of frame t-1; training always uses it.
+- ``free_running``: the network's own previous prediction (argmax at t-1), so the answer is
+  never given; the evaluation default. Runs the core frame by frame.
+- ``no_language``: an all-zero word one-hot (mask neurons still given).
+
+Every frame's input word at t = 0 is n/a (except ``no_language``). Evaluation (validation and
+test) activates all three slots. Metric keys are ``<set>/<mode>/<metric>``, e.g.
+``val/free_running/sentence_acc`` or ``test_generalization_v1/free_running/slot_acc/colour``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import lightning as L
+import torch
+from tensordict import TensorDictBase
+from torch import Tensor, nn
+from torch.nn import functional as F
+from torch.optim import Optimizer
+
+from mmlang.language import NA, VOCABULARY
+from mmlang.metrics import LanguageMetrics, decode_sentences, frame_accuracy
+from mmlang.models.cores import LSTMCore, RecurrentCore
+from mmlang.models.curriculum import SlotCurriculum, all_slots, mask_words
+from mmlang.models.encoders import NO_WORD, SLOT_MASK_KEY, WORD_INPUT_KEY, Encoder
+
+MODES: tuple[str, ...] = ("free_running", "teacher_forced", "no_language")
+#: Batch keys the module itself reads, besides the encoders' inputs.
+TARGET_KEYS: tuple[str, ...] = ("word", "mask", "interaction")
+
+Batch = TensorDictBase | Mapping[str, Tensor]
+
+
+class FusionLSTM(L.LightningModule):
+    """Encoders (any subset of modalities) concatenated into a recurrent core, a linear head to
+    the 21 words, cross-entropy over valid frames, the study's slot curriculum in training.
+
+    Args:
+        encoders: ``Encoder`` modules by name (a list is named "0", "1", ...); the core's input
+            size is the sum of their ``out_features``, in this order.
+        core: builds the core from ``in_features=`` (a ``RecurrentCore`` subclass or a partial).
+        curriculum: the training mask draws; ``None`` is the study's 15/45/40 %.
+        optimizer: builds the optimizer from the trainable parameters.
+        scheduler: builds the LR scheduler from the optimizer (``None``: none); it is stepped
+            each epoch on ``monitor``.
+        val_modes / test_modes: language modes evaluated on validation / test sets.
+        test_set_names: the test dataloaders' names, in order; ``None`` reads
+            ``trainer.datamodule.test_set_names``.
+    """
+
+    def __init__(
+        self,
+        encoders: Mapping[str, Encoder] | Sequence[Encoder],
+        core: Callable[..., RecurrentCore] = partial(LSTMCore, hidden_size=256),
+        curriculum: SlotCurriculum | None = None,
+        optimizer: Callable[[Iterable[nn.Parameter]], Optimizer] = partial(torch.optim.Adam, lr=1e-3),
+        scheduler: Callable[[Optimizer], Any] | None = partial(torch.optim.lr_scheduler.ReduceLROnPlateau, mode="max", factor=0.1, patience=5),
+        monitor: str = "val/free_running/sentence_acc",
+        val_modes: Sequence[str] = ("free_running",),
+        test_modes: Sequence[str] = ("free_running",),
+        test_set_names: Sequence[str] | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(ignore=["encoders", "core", "curriculum", "optimizer", "scheduler"])
+        named = dict(encoders) if isinstance(encoders, Mapping) else {str(i): e for i, e in enumerate(encoders)}
+        if not named:
+            raise ValueError("FusionLSTM needs at least one encoder")
+        self.encoders = nn.ModuleDict(named)
+        self.in_features = sum(e.out_features for e in named.values())
+        self.core = core(in_features=self.in_features)
+        self.head = nn.Linear(self.core.out_features, len(VOCABULARY))
+        self.curriculum = curriculum if curriculum is not None else SlotCurriculum()
+        self.optimizer_factory, self.scheduler_factory, self.monitor = optimizer, scheduler, monitor
+        self.val_modes, self.test_modes = _check_modes(val_modes), _check_modes(test_modes)
+        self.test_set_names = list(test_set_names) if test_set_names is not None else None
+        #: Encoders fed with the network's own words: stepped frame by frame when free-running.
+        self.feedback_encoders = [n for n, e in named.items() if WORD_INPUT_KEY in e.in_keys]
+        #: Computed metrics of the last evaluation of each set: ``results[set][mode][metric]``
+        #: (scalars, ``interaction_acc/...`` and the ``confusion`` matrix). Filled at the end of
+        #: each validation/test epoch, so callbacks read it in ``on_validation_end``/``on_test_end``.
+        self.results: dict[str, dict[str, dict[str, Tensor]]] = {}
+        self._metrics: dict[tuple[str, str], LanguageMetrics] = {}
+        self._test_names: list[str] = []
+
+    @property
+    def batch_keys(self) -> list[str]:
+        """The data set keys a batch must carry for this model (a loader may load only these)."""
+        provided = {WORD_INPUT_KEY, SLOT_MASK_KEY}
+        keys = [k for e in self.encoders.values() for k in e.in_keys if k not in provided]
+        return list(dict.fromkeys([*keys, *TARGET_KEYS]))
+
+    def precompute(self, path: str | Path) -> None:
+        """Let every encoder cache what it needs in the memory-mapped data set stored at ``path``
+        (see ``Encoder.precompute``); call it before the data set is loaded."""
+        for encoder in self.encoders.values():
+            encoder.precompute(path)
+
+    # ----------------------------------------------------------------- forward passes
+
+    def forward(self, batch: Batch, mode: str = "teacher_forced", slot_mask: Tensor | None = None) -> Tensor:
+        """Word logits ``[B, T, 21]`` in language ``mode``; ``slot_mask`` ``[B, 3]`` (``SLOTS``
+        order) defaults to all slots active. Only ``teacher_forced`` reads ``batch["word"]``."""
+        batch_size, frames = batch["mask"].shape
+        if slot_mask is None:
+            slot_mask = all_slots(batch_size, self.device)
+        if mode == "free_running" and self.feedback_encoders:
+            return self._free_running(batch, slot_mask)
+        if mode == "teacher_forced":
+            heard = mask_words(batch["word"], slot_mask)
+            word_input = torch.cat([torch.full_like(heard[:, :1], NA), heard[:, :-1]], dim=1)
+        elif mode in MODES:  # no_language, or free_running with nothing to feed back
+            word_input = torch.full((batch_size, frames), NO_WORD, dtype=torch.long, device=self.device)
+        else:
+            raise ValueError(f"unknown language mode {mode!r}; valid: {', '.join(MODES)}")
+        extra = {WORD_INPUT_KEY: word_input, SLOT_MASK_KEY: slot_mask.unsqueeze(1).expand(-1, frames, -1)}
+        x = torch.cat([self._encode(name, batch, extra) for name in self.encoders], dim=-1)
+        return self.head(self.core(x)[0])
+
+    def _free_running(self, batch: Batch, slot_mask: Tensor) -> Tensor:
+        """Frame by frame, feeding back the previous frame's predicted word (n/a at t = 0)."""
+        batch_size, frames = batch["mask"].shape
+        static = {n: self._encode(n, batch, {}) for n in self.encoders if n not in self.feedback_encoders}
+        word = torch.full((batch_size, 1), NA, dtype=torch.long, device=self.device)
+        state, steps = None, []
+        for t in range(frames):
+            extra = {WORD_INPUT_KEY: word, SLOT_MASK_KEY: slot_mask.unsqueeze(1)}
+            x = torch.cat(
+                [static[n][:, t : t + 1] if n in static else self._encode(n, batch, extra, slice(t, t + 1)) for n in self.encoders],
+                dim=-1,
+            )
+            y, state = self.core(x, state)
+            steps.append(self.head(y))
+            word = steps[-1].argmax(dim=-1)
+        return torch.cat(steps, dim=1)
+
+    def _encode(self, name: str, batch: Batch, extra: Mapping[str, Tensor], frames: slice = slice(None)) -> Tensor:
+        """Run one encoder on its inputs: module-made ``extra`` keys, else batch entries at ``frames``."""
+        encoder = self.encoders[name]
+        return encoder(*[extra[k] if k in extra else batch[k][:, frames] for k in encoder.in_keys])
+
+    @torch.no_grad()
+    def predict_sentences(self, batch: Batch, mode: str = "free_running", slot_mask: Tensor | None = None) -> Tensor:
+        """Predicted word id per frame ``[B, T]`` (decode with ``mmlang.metrics.decode_sentences``
+        and ``batch["mask"]``). Call it in eval mode, as the evaluation hooks are."""
+        return self(batch, mode, slot_mask).argmax(dim=-1)
+
+    # ----------------------------------------------------------------- Lightning hooks
+
+    def training_step(self, batch: Batch, batch_idx: int) -> Tensor:
+        mask = batch["mask"]
+        slot_mask = self.curriculum.draw(mask.shape[0], self.device)
+        target = mask_words(batch["word"], slot_mask)
+        logits = self(batch, "teacher_forced", slot_mask)
+        loss = F.cross_entropy(logits[mask], target[mask])
+        log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0])
+        log("train/teacher_forced/loss", loss, prog_bar=True)
+        log("train/teacher_forced/frame_acc", frame_accuracy(logits.argmax(dim=-1), target, mask))
+        return loss
+
+    def validation_step(self, batch: Batch, batch_idx: int) -> None:
+        self._evaluate(batch, "val", self.val_modes)
+
+    def on_validation_epoch_end(self) -> None:
+        self._finish_evaluation(log_interactions=False)
+
+    def on_test_start(self) -> None:
+        names = self.test_set_names
+        if names is None and self.trainer.datamodule is not None:
+            names = getattr(self.trainer.datamodule, "test_set_names", None)
+        n_loaders = len(self.trainer.num_test_batches)
+        if names is None and n_loaders == 1:
+            names = ["test"]
+        if names is None or len(names) != n_loaders:
+            raise ValueError(
+                f"{n_loaders} test dataloaders need as many names: set DataModule.test_set_names "
+                f"or FusionLSTM(test_set_names=...) (got {names})"
+            )
+        self._test_names = list(names)
+
+    def test_step(self, batch: Batch, batch_idx: int, dataloader_idx: int = 0) -> None:
+        self._evaluate(batch, self._test_names[dataloader_idx], self.test_modes)
+
+    def on_test_epoch_end(self) -> None:
+        self._finish_evaluation(log_interactions=True)
+
+    def predict_step(self, batch: Batch, batch_idx: int, dataloader_idx: int = 0) -> dict[str, Tensor]:
+        """Free-running predictions: frame-wise ``pred``, decoded ``words`` (PAD-filled), ``lengths``."""
+        pred = self.predict_sentences(batch)
+        words, lengths = decode_sentences(pred, batch["mask"])
+        return {"pred": pred, "words": words, "lengths": lengths}
+
+    def configure_optimizers(self) -> Any:
+        optimizer = self.optimizer_factory([p for p in self.parameters() if p.requires_grad])
+        if self.scheduler_factory is None:
+            return optimizer
+        scheduler = {"scheduler": self.scheduler_factory(optimizer), "monitor": self.monitor, "interval": "epoch"}
+        return {"optimizer": optimizer, "lr_scheduler": scheduler}
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["curriculum"] = self.curriculum.state_dict()
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        if "curriculum" in checkpoint:
+            self.curriculum.load_state_dict(checkpoint["curriculum"])
+
+    # ----------------------------------------------------------------- evaluation
+
+    def _evaluate(self, batch: Batch, set_name: str, modes: Sequence[str]) -> None:
+        """All slots active, so the target is the teacher's word itself."""
+        mask, target = batch["mask"], batch["word"]
+        interaction = batch["interaction"] if "interaction" in batch.keys() else None
+        for mode in modes:
+            logits = self(batch, mode)
+            loss = F.cross_entropy(logits[mask], target[mask])
+            self.log(f"{set_name}/{mode}/loss", loss, batch_size=mask.shape[0], add_dataloader_idx=False, sync_dist=True)
+            key = (set_name, mode)
+            if key not in self._metrics:
+                self._metrics[key] = LanguageMetrics().to(self.device)
+            self._metrics[key].update(logits.argmax(dim=-1), target, mask, interaction)
+
+    def _finish_evaluation(self, log_interactions: bool) -> None:
+        """Compute (synced) metrics, log their scalars, keep everything in ``results``."""
+        for (set_name, mode), metric in self._metrics.items():
+            values = {k: v.cpu() for k, v in metric.compute().items()}
+            self.results.setdefault(set_name, {})[mode] = values
+            for name, value in values.items():
+                if value.ndim == 0 and (log_interactions or not name.startswith("interaction_acc/")):
+                    self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False, prog_bar=name == "sentence_acc")
+        self._metrics.clear()
+
+
+def _check_modes(modes: Sequence[str]) -> tuple[str, ...]:
+    unknown = [m for m in modes if m not in MODES]
+    if unknown:
+        raise ValueError(f"unknown language modes {unknown}; valid: {', '.join(MODES)}")
+    return tuple(str(m) for m in modes)

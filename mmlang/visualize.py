@@ -1,0 +1,60 @@
+"""Pictures of episodes: GIFs and contact sheets with the teacher's word under each frame."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import imageio.v3 as iio
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from PIL import Image, ImageDraw  # noqa: E402
+
+from mmlang.language import VOCABULARY  # noqa: E402
+
+
+def captioned(frame: np.ndarray, caption: str, band: int = 14) -> np.ndarray:
+    """The frame with a black band underneath carrying ``caption``."""
+    h, w, _ = frame.shape
+    canvas = Image.new("RGB", (w, h + band), (0, 0, 0))
+    canvas.paste(Image.fromarray(frame), (0, 0))
+    ImageDraw.Draw(canvas).text((3, h + 1), caption, fill=(255, 255, 255))
+    return np.asarray(canvas)
+
+
+def write_gif(frames: np.ndarray, words: Sequence[int], path: str | Path, fps: float = 5.0) -> Path:
+    """An animated GIF of an episode at its real frame rate, each frame captioned by its word."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    images = [captioned(f, f"{i:02d} {VOCABULARY[w]}") for i, (f, w) in enumerate(zip(frames, words))]
+    iio.imwrite(path, np.stack(images), duration=1000.0 / fps, loop=0)
+    return path
+
+
+def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], path: str | Path,
+                  columns: int = 10) -> Path:
+    """A PNG grid: one block of rows per episode (title above), every frame with its word."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = [(title, frames[i:i + columns], words[i:i + columns], i)
+            for title, frames, words in episodes for i in range(0, len(frames), columns)]
+    h, w = episodes[0][1].shape[1:3]
+    fig, axes = plt.subplots(len(rows), columns, figsize=(columns * w / 80, len(rows) * (h / 80 + 0.35)),
+                             squeeze=False)
+    for r, (title, frames, words, start) in enumerate(rows):
+        for c in range(columns):
+            ax = axes[r, c]
+            ax.axis("off")
+            if c < len(frames):
+                ax.imshow(frames[c])
+                ax.set_title(f"{start + c}: {VOCABULARY[words[c]]}", fontsize=7,
+                             color="black" if words[c] == 0 else "crimson")
+        if start == 0:
+            axes[r, 0].text(0, -0.45, title, transform=axes[r, 0].transAxes, fontsize=9, weight="bold")
+    fig.tight_layout(h_pad=1.2)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
