@@ -1,7 +1,6 @@
 # V1 C1-O9-notX A2: only the acted-on object is visible.
 defaults:
   - common@_here_: study
-  - scale@_here_: study
   - colours@condition: c1_o9_notx
   - actions@condition: a2
   - _self_

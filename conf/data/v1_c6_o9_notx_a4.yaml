@@ -1,7 +1,6 @@
 # V1 C6-O9-notX A4: only the acted-on object is visible.
 defaults:
   - common@_here_: study
-  - scale@_here_: study
   - colours@condition: c6_o9_notx
   - actions@condition: a4
   - _self_

@@ -1,7 +1,6 @@
 # V2 C1-O4 A4: the acted-on object plus one distractor.
 defaults:
   - common@_here_: study
-  - scale@_here_: study
   - colours@condition: c1_o4
   - actions@condition: a4
   - _self_

@@ -1,7 +1,6 @@
 # V2 C1-O9-notX A2: the acted-on object plus one distractor.
 defaults:
   - common@_here_: study
-  - scale@_here_: study
   - colours@condition: c1_o9_notx
   - actions@condition: a2
   - _self_

@@ -1,7 +1,6 @@
 # V2 C6-O9-notX A4: the acted-on object plus one distractor.
 defaults:
   - common@_here_: study
-  - scale@_here_: study
   - colours@condition: c6_o9_notx
   - actions@condition: a4
   - _self_

@@ -8,7 +8,7 @@ their own colour, as the study's football keeps its black patches.
 
 Geometry is in metres in the object's own frame: z up, lowest collision point at z = 0 (the
 object rests on the table when its frame sits at table height), x/y origin at the point
-between the gripper fingers when grasping. Objects are 5-9 cm across and every one can be
+between the gripper fingers when grasping. Objects are 4-10 cm across and every one can be
 grasped across a horizontal axis of at most 5.5 cm (``width_along_grasp``).
 
 Adding an object is one builder function decorated with ``@register_object(name)``.
@@ -19,13 +19,13 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-import sapien
 import trimesh
 
 from mmlang.language import COLOUR_WORDS, OBJECT_WORDS
+from mmlang.sim import sapien
 
 RGB = tuple[float, float, float]
 
@@ -61,18 +61,27 @@ _HARD_EDGE_ANGLE = math.radians(30.0)
 _DECAL_OFFSET = 0.0004
 
 
-@dataclass
+@dataclass(frozen=True)
 class ObjectGeometry:
-    """One object's shape, in its own frame (metres, z up, lowest point at z = 0)."""
+    """One object's shape, in its own frame (metres, z up, lowest painted point at z = 0).
 
+    Built by ``_finish``, which derives every field after ``grasp_height`` from the parts.
+    """
+
+    #: Painted parts, each convex or (the cup's open body) meant to collide as its hull.
     parts: list[trimesh.Trimesh]
-    fixed_parts: list[tuple[trimesh.Trimesh, RGB]] = field(default_factory=list)
+    #: Visual-only decorations with their own colour.
+    fixed_parts: list[tuple[trimesh.Trimesh, RGB]]
     #: Yaw (rad, object frame) of the horizontal axis along which the fingers close.
-    grasp_yaw: float = 0.0
+    grasp_yaw: float
     #: Height above the table of the finger centres when grasping.
-    grasp_height: float = 0.0
+    grasp_height: float
     #: Extent of the object along the grasp axis: how far the gripper must open to close on it.
-    width_along_grasp: float = 0.0
+    width_along_grasp: float
+    #: Top of the painted parts above the table.
+    height: float
+    #: Radius about the frame's z axis of the circle on the table that holds the whole object.
+    footprint_radius: float
 
     @property
     def extents(self) -> np.ndarray:
@@ -103,9 +112,14 @@ def object_names() -> tuple[str, ...]:
 
 
 def object_geometry(name: str) -> ObjectGeometry:
-    """A freshly built geometry of object ``name``, safe to modify."""
+    """Geometry of object ``name``, built once per process and shared: treat it as read-only."""
     if name not in _BUILDERS:
         raise ValueError(f"unknown object {name!r}; valid objects: {', '.join(_BUILDERS)}")
+    return _built(name)
+
+
+@functools.cache
+def _built(name: str) -> ObjectGeometry:
     return _BUILDERS[name]()
 
 
@@ -167,7 +181,7 @@ class _Prepared:
     hulls: list[np.ndarray]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _prepared(name: str) -> _Prepared:
     """Render arrays and collision hull points of an object, computed once per process."""
     geometry = object_geometry(name)
@@ -246,26 +260,29 @@ def _revolved(profile: np.ndarray, sections: int = 40) -> trimesh.Trimesh:
     return trimesh.creation.revolve(np.asarray(profile, float), sections=sections)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _unit_sphere_points(subdivisions: int) -> np.ndarray:
     return trimesh.creation.icosphere(subdivisions=subdivisions).vertices
 
 
 def _tube(
-    centres: np.ndarray, radii: Sequence[float], squash_z: float = 1.0, closed: bool = False
+    centres: np.ndarray, radii: Sequence[float], z_scale: float = 1.0, closed: bool = False
 ) -> list[trimesh.Trimesh]:
     """Convex segments along a curve: the hull of each pair of neighbouring balls.
 
-    Neighbouring segments share a ball, so the chain is gap-free at any bend; ``squash_z``
-    flattens the cross-section (for a banana that should not roll).
+    Neighbouring segments share a ball, so the chain is gap-free at any bend; ``z_scale``
+    stretches the balls vertically (below 1: a banana that does not roll; above 1: a ring
+    tall enough for the fingers); ``closed`` joins the last ball to the first.
     """
-    sphere = _unit_sphere_points(2) * np.array([1.0, 1.0, squash_z])
+    sphere = _unit_sphere_points(2) * np.array([1.0, 1.0, z_scale])
     balls = [np.asarray(c, float) + r * sphere for c, r in zip(centres, radii, strict=True)]
     pairs = list(zip(balls, balls[1:] + balls[:1] if closed else balls[1:]))
     return [_hull(np.vstack(pair)) for pair in pairs]
 
 
-def _sphere_polygon_decal(centre: np.ndarray, corner_dirs: np.ndarray, corner_dist: float, radius: float) -> trimesh.Trimesh:
+def _sphere_polygon_decal(
+    centre: np.ndarray, corner_dirs: np.ndarray, corner_dist: float, radius: float
+) -> trimesh.Trimesh:
     """A spherical polygon decal on a ball of about ``radius``, centred on unit ``centre``.
 
     The corners lie ``corner_dist`` from the centre towards the unit tangent ``corner_dirs``
@@ -298,14 +315,16 @@ def _finish(
     shift = trimesh.transformations.translation_matrix([0.0, 0.0, -lowest])
     for mesh in [*parts, *(m for m, _ in fixed_parts)]:
         mesh.apply_transform(shift)
-    axis = np.array([math.cos(grasp_yaw), math.sin(grasp_yaw), 0.0])
-    along = np.concatenate([m.vertices @ axis for m in parts])
+    vertices = np.concatenate([m.vertices for m in parts])
+    along = vertices @ np.array([math.cos(grasp_yaw), math.sin(grasp_yaw), 0.0])
     return ObjectGeometry(
         parts=parts,
         fixed_parts=fixed_parts,
         grasp_yaw=grasp_yaw,
         grasp_height=grasp_height - lowest,
         width_along_grasp=float(along.max() - along.min()),
+        height=float(vertices[:, 2].max()),
+        footprint_radius=float(np.hypot(vertices[:, 0], vertices[:, 1]).max()),
     )
 
 
@@ -352,7 +371,7 @@ def _banana() -> ObjectGeometry:
         return centres[end] + distance * np.array([side * math.cos(half_angle), math.sin(half_angle), rise])
 
     stalk_end = beyond(-1, 0.011, rise=0.15)
-    parts = _tube(np.vstack([centres, stalk_end]), [*radii, 0.003], squash_z=0.85)
+    parts = _tube(np.vstack([centres, stalk_end]), [*radii, 0.003], z_scale=0.85)
     tips = [
         _tube(np.array([stalk_end, beyond(-1, 0.013, rise=0.15)]), [0.0033, 0.0033])[0],
         _tube(np.array([beyond(0, 0.002), beyond(0, 0.005)]), [0.0036, 0.0026])[0],
@@ -379,8 +398,8 @@ def _cup() -> ObjectGeometry:
 def _football() -> ObjectGeometry:
     """A ball with black pentagons at the twelve vertices of an icosahedron.
 
-    The painted ball is an 80-face geodesic polyhedron: it rolls when pushed but comes to
-    rest within a few centimetres, as a real ball on a cloth would, instead of rolling off.
+    The painted ball (and so its collision hull) is an 80-face geodesic polyhedron: it rolls
+    when pushed but comes to rest within a few centimetres instead of rolling off the table.
     """
     radius = 0.026
     ball = trimesh.creation.icosphere(subdivisions=1, radius=radius)
@@ -399,7 +418,7 @@ def _football() -> ObjectGeometry:
 
 @register_object("book")
 def _book() -> ObjectGeometry:
-    """A closed book lying flat: coloured covers and spine, cream page edges on three sides."""
+    """A closed book lying flat: painted covers and spine, cream page edges on three sides."""
     length, width, thickness, cover = 0.076, 0.052, 0.020, 0.0025
     block = _box([length, width, thickness], [0.0, 0.0, thickness / 2])
     pages_height = thickness - 2 * cover
@@ -448,8 +467,9 @@ def _bottle() -> ObjectGeometry:
 
 @register_object("star")
 def _star() -> ObjectGeometry:
-    """A thick five-pointed star lying flat; each point is a convex kite with a raised ridge."""
-    outer, inner, tip_h, notch_h, centre_h = 0.028, 0.0125, 0.009, 0.011, 0.017
+    """A chunky five-pointed star lying flat (tall enough at its tips for the fingers, which stop
+    8 mm above the table); each point is a convex kite rising to a ridge."""
+    outer, inner, tip_h, notch_h, centre_h = 0.028, 0.0125, 0.014, 0.016, 0.021
     parts = []
     for k in range(5):
         a = 2 * math.pi * k / 5
@@ -458,16 +478,17 @@ def _star() -> ObjectGeometry:
         top = [[*tip, tip_h], *([*n, notch_h] for n in notches), [0.0, 0.0, centre_h]]
         bottom = [[x, y, 0.0] for x, y, _ in top]
         parts.append(_hull(np.array(top + bottom)))
-    return _finish(parts, [], grasp_yaw=0.0, grasp_height=0.006)
+    return _finish(parts, [], grasp_yaw=0.0, grasp_height=0.008)
 
 
 @register_object("ring")
 def _ring() -> ObjectGeometry:
-    """A torus lying flat, as twelve straight tube segments around a circle."""
+    """A ring lying flat, as twelve tube segments around a circle; its cross-section is a
+    little taller than wide so the fingers, which stop 8 mm above the table, find a hold."""
     major, minor, n = 0.020, 0.0068, 12
     a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
     centres = np.column_stack([major * np.cos(a), major * np.sin(a), np.zeros(n)])
-    return _finish(_tube(centres, [minor] * n, closed=True), [], grasp_yaw=0.0, grasp_height=0.0)
+    return _finish(_tube(centres, [minor] * n, z_scale=1.35, closed=True), [], grasp_yaw=0.0, grasp_height=0.0)
 
 
 assert object_names() == OBJECT_WORDS, "registered objects must be the vocabulary's object words, in order"

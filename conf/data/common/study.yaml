@@ -1,7 +1,16 @@
 # Shared by every study condition: the factory, the study's test interactions and the seed.
 # Held-out interactions are never in a training or validation set; the constant ones (their
 # opposite pushes) are in every training set. Both decide the four shared test sets.
+_target_: mmlang.data.datamodule.StudyDataModule
+# Dataset seed (not the training seed): every run of a condition sees the same episodes.
 seed: 0
+root: ${paths.data_dir}
+test_sets: [test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
+batch_size: 32
+num_workers: 0
+pin_memory: false
+# Simulator processes for generation (SwiftShader already renders on both cores: ~1.2x).
+generation_workers: 1
 condition:
   _target_: mmlang.data.conditions.Condition
   held_out:

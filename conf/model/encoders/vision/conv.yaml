@@ -1,0 +1,6 @@
+# Small CNN trained end to end: CPU-scale runs (e.g. 72x128 frames).
+_target_: mmlang.models.encoders.ConvEncoder
+out_features: 32
+dropout: 0.5
+channels: [16, 32, 64, 64]
+pool_size: [3, 4]

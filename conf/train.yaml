@@ -1,0 +1,22 @@
+# The default experiment: V1-C6-O4-A4 at a small scale with the CPU conv encoder, end to end
+# on a 2-core machine (data generated on first use, training, all four test sets).
+# Pick another with experiment=<name> (conf/experiment/), or override any group or value.
+defaults:
+  - data: v1_c6_o4_a4
+  - scale: small
+  - model: fusion_lstm
+  - trainer: default
+  - logger: default
+  - callbacks: default
+  - paths: default
+  - hydra: default
+  - experiment: null
+  - _self_
+
+# Names the run (output folder, wandb run); experiments set their own.
+experiment_name: default
+seed: 0
+# Resume an interrupted run from a checkpoint (e.g. ${paths.output_dir}/checkpoints/last.ckpt).
+ckpt_path: null
+# Train; set false to only evaluate ckpt_path.
+train: true

@@ -1,0 +1,10 @@
+_target_: lightning.pytorch.Trainer
+default_root_dir: ${paths.output_dir}
+accelerator: auto
+devices: 1
+max_epochs: 40
+log_every_n_steps: 5
+check_val_every_n_epoch: 1
+gradient_clip_val: 1.0
+deterministic: false
+enable_model_summary: true
