@@ -2,6 +2,7 @@
 # on a 2-core machine (data generated on first use, training, all four test sets).
 # Pick another with experiment=<name> (conf/experiment/), or override any group or value.
 defaults:
+  - _self_
   - data: v1_c6_o4_a4
   - scale: small
   - model: fusion_lstm
@@ -11,7 +12,6 @@ defaults:
   - paths: default
   - hydra: default
   - experiment: null
-  - _self_
 
 # Names the run (output folder, wandb run); experiments set their own.
 experiment_name: default

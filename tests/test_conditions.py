@@ -57,7 +57,7 @@ def compose_data(*overrides: str):
 
 @pytest.fixture(scope="module")
 def composed() -> dict:
-    return {name: compose_data(f"+data={name}") for name in STUDY_CONDITIONS}
+    return {name: compose_data(f"+data={name}", "+scale=study") for name in STUDY_CONDITIONS}
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def test_every_shipped_condition_composes_and_instantiates(composed, conditions)
 
 
 def test_small_scale_overrides_sizes_only():
-    data = compose_data("+data=v1_c6_o4_a4", "data/scale@data=small")
+    data = compose_data("+data=v1_c6_o4_a4", "+scale=small")
     assert dict(data.episodes) == {"train": 240, "val": 60, "test": 40}
     assert dict(data.image) == {"width": 128, "height": 72}
     assert instantiate(data.condition) == instantiate(compose_data("+data=v1_c6_o4_a4").condition)

@@ -7,7 +7,7 @@ Language modes (how the word input is fed, named in every metric key):
   never given; the evaluation default. Runs the core frame by frame.
 - ``no_language``: an all-zero word one-hot (mask neurons still given).
 
-Every frame's input word at t = 0 is n/a (except ``no_language``). Evaluation (validation and
+The word input at t = 0 is n/a (all zero in ``no_language``). Evaluation (validation and
 test) activates all three slots. Metric keys are ``<set>/<mode>/<metric>``, e.g.
 ``val/free_running/sentence_acc`` or ``test_generalization_v1/free_running/slot_acc/colour``.
 """
@@ -45,7 +45,8 @@ class FusionLSTM(L.LightningModule):
 
     Args:
         encoders: ``Encoder`` modules by name (a list is named "0", "1", ...); the core's input
-            size is the sum of their ``out_features``, in this order.
+            size is the sum of their ``out_features``, in this order. ``None`` entries are
+            dropped, so a config removes a modality with ``encoders: {joints: null}``.
         core: builds the core from ``in_features=`` (a ``RecurrentCore`` subclass or a partial).
         curriculum: the training mask draws; ``None`` is the study's 15/45/40 %.
         optimizer: builds the optimizer from the trainable parameters.
@@ -71,6 +72,7 @@ class FusionLSTM(L.LightningModule):
         super().__init__()
         self.save_hyperparameters(ignore=["encoders", "core", "curriculum", "optimizer", "scheduler"])
         named = dict(encoders) if isinstance(encoders, Mapping) else {str(i): e for i, e in enumerate(encoders)}
+        named = {name: e for name, e in named.items() if e is not None}  # ``joints: null`` removes one
         if not named:
             raise ValueError("FusionLSTM needs at least one encoder")
         self.encoders = nn.ModuleDict(named)

@@ -1,0 +1,123 @@
+"""The study's data as a LightningDataModule: training and validation of one condition and the
+four shared test sets, generated on first use and served as padded, masked batches."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import lightning as L
+import torch
+from tensordict import TensorDict
+from torch.utils.data import DataLoader, Dataset
+
+from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
+from mmlang.data.generate import generate
+from mmlang.data.storage import SplitSpec, load_split, world_from_config
+
+#: Keys every batch carries besides the ones the model asks for.
+BASE_KEYS = ("word", "mask", "interaction", "distractor", "length")
+#: Keys with one value per episode; all others have a time axis.
+EPISODE_KEYS = frozenset({"interaction", "distractor", "length", "attempts", "checksum", "done"})
+
+
+class EpisodeDataset(Dataset):
+    """Episodes of one memory-mapped split; items are per-episode TensorDicts."""
+
+    def __init__(self, td: TensorDict, keys: Sequence[str]) -> None:
+        missing = [k for k in keys if k not in td.keys()]
+        if missing:
+            raise KeyError(f"dataset lacks keys {missing}; it has {sorted(td.keys())}")
+        self.td = td.select(*keys)
+
+    def __len__(self) -> int:
+        return self.td.shape[0]
+
+    def __getitem__(self, index: int) -> TensorDict:
+        return self.td[index]
+
+    def __getitems__(self, indices: list[int]) -> TensorDict:
+        return self.td[torch.as_tensor(indices)]
+
+
+def collate_trimmed(batch: TensorDict | list[TensorDict]) -> TensorDict:
+    """Stack episodes and drop the padding frames that no episode of the batch uses."""
+    if isinstance(batch, list):
+        batch = torch.stack(batch)
+    longest = int(batch["length"].max())
+    return TensorDict({k: (v if k in EPISODE_KEYS else v[:, :longest]).clone() for k, v in batch.items()},
+                      batch_size=batch.batch_size)
+
+
+class StudyDataModule(L.LightningDataModule):
+    """Train/val of ``condition`` plus the shared test sets, at the given scale.
+
+    Args:
+        condition: the data-composition condition (train and val follow its rules).
+        episodes: ``{"train": n, "val": n, "test": n}`` episodes per split (test: per test set).
+        image: ``{"width": w, "height": h}`` camera resolution.
+        root: cache directory; splits live under content-addressed subdirectories.
+        test_sets: which of the four shared test sets to evaluate on.
+        keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``).
+        report_training_sets: also evaluate train and val in the test loop (as ``train_final``
+            and ``val_final``): the study reports them computed with the final model.
+    """
+
+    def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int = 0,
+                 root: str | Path = "data", test_sets: Sequence[str] = TEST_SPLITS,
+                 keys: Sequence[str] = ("pixels", "joints"), batch_size: int = 32, num_workers: int = 0,
+                 pin_memory: bool = False, generation_workers: int = 1, max_frames: int = 40,
+                 verify: bool = True, report_training_sets: bool = True) -> None:
+        super().__init__()
+        unknown = [s for s in test_sets if s not in TEST_SPLITS]
+        if unknown:
+            raise ValueError(f"unknown test sets {unknown}; valid: {', '.join(TEST_SPLITS)}")
+        missing = [k for k in ("train", "val", "test") if k not in episodes]
+        if missing:
+            raise ValueError(f"episodes lacks {missing}; give train, val and test counts")
+        self.condition = condition
+        self.root = Path(root)
+        self.test_sets = list(test_sets)
+        #: Test-loop sets, in ``test_dataloader`` order, with the names their metrics carry.
+        self.test_set_names = ([f"{TRAIN}_final", f"{VAL}_final"] if report_training_sets else []) + self.test_sets
+        self.keys = list(dict.fromkeys([*keys, *BASE_KEYS]))
+        self.batch_size, self.num_workers, self.pin_memory = batch_size, num_workers, pin_memory
+        self.generation_workers, self.verify = generation_workers, verify
+        world = world_from_config(**image)
+        counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
+        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) for split, n in counts.items()}
+        self.data: dict[str, TensorDict] = {}
+
+    def split_paths(self) -> dict[str, Path]:
+        return {split: spec.directory(self.root) for split, spec in self.specs.items()}
+
+    def prepare_data(self) -> None:
+        """Generate whatever split is missing (resuming interrupted ones)."""
+        for spec in self.specs.values():
+            generate(spec, self.root, workers=self.generation_workers)
+
+    def setup(self, stage: str | None = None) -> None:
+        for split, spec in self.specs.items():
+            if split not in self.data:
+                self.data[split] = load_split(spec, self.root, verify=self.verify)
+
+    def dataset(self, split: str) -> EpisodeDataset:
+        if split not in self.specs:
+            raise ValueError(f"split {split!r} is not served here; available: {', '.join(self.specs)} (all: {SPLITS})")
+        self.setup()
+        return EpisodeDataset(self.data[split], self.keys)
+
+    def _loader(self, split: str, shuffle: bool) -> DataLoader:
+        return DataLoader(self.dataset(split), batch_size=self.batch_size, shuffle=shuffle,
+                          num_workers=self.num_workers, pin_memory=self.pin_memory, collate_fn=collate_trimmed,
+                          persistent_workers=self.num_workers > 0)
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader(TRAIN, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader(VAL, shuffle=False)
+
+    def test_dataloader(self) -> list[DataLoader]:
+        return [self._loader(name.removesuffix("_final"), shuffle=False) for name in self.test_set_names]
+

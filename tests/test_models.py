@@ -1,0 +1,410 @@
+"""Encoders, curriculum, language modes, Hydra configs and a real tiny training of the fusion network."""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+from urllib.error import URLError
+
+import lightning as L
+import pytest
+import torch
+import torchvision
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from omegaconf import OmegaConf
+from tensordict import TensorDict
+from torch import Tensor, nn
+from torch.nn import functional as F
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
+
+from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
+from mmlang.metrics import decode_sentences, sentence_match
+from mmlang.models import FusionLSTM, LSTMCore, RecurrentCore, SlotCurriculum, mask_words
+from mmlang.models.curriculum import MASK_NEURON_INDEX, MASK_NEURON_SLOTS
+from mmlang.models.encoders import (
+    ConvEncoder,
+    JointEncoder,
+    LanguageEncoder,
+    VGG16Encoder,
+    WeightsUnavailableError,
+    cache_complete,
+)
+
+CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
+ACTIONS = (WORD_ID["pushed left"], WORD_ID["pushed right"])
+COLOURS = {WORD_ID["red"]: (240, 20, 20), WORD_ID["green"]: (20, 240, 20), WORD_ID["blue"]: (20, 20, 240)}
+OBJECTS = (WORD_ID["banana"], WORD_ID["ring"])
+
+
+def synthetic_data(n: int, seed: int = 0, frames: int = 10, size: tuple[int, int] = (16, 16)) -> TensorDict:
+    """Learnable interactions: the joint trajectory gives action (j1) and object (j2), the
+    pixels' colour the colour word; 3-4 motion frames, then 2 frames per word, then padding."""
+    g = torch.Generator().manual_seed(seed)
+    data = TensorDict(
+        pixels=torch.zeros(n, frames, *size, 3, dtype=torch.uint8),
+        joints=torch.zeros(n, frames, 6),
+        word=torch.full((n, frames), NA),
+        mask=torch.zeros(n, frames, dtype=torch.bool),
+        interaction=torch.zeros(n, 3, dtype=torch.long),
+        batch_size=[n],
+    )
+    colours = list(COLOURS)
+    for i in range(n):
+        a, c, o = (int(torch.randint(k, (1,), generator=g)) for k in (2, 3, 2))
+        sentence = (ACTIONS[a], colours[c], OBJECTS[o])
+        motion = int(torch.randint(3, 5, (1,), generator=g))
+        length = motion + 6
+        steps = torch.arange(1, length + 1).clamp(max=motion).float()
+        data["joints"][i, :length, 0] = (1 if a else -1) * 20 * steps
+        data["joints"][i, :length, 1] = (1 if o else -1) * 15 * steps
+        noise = torch.randint(0, 30, (length, *size, 3), generator=g)
+        data["pixels"][i, :length] = (torch.tensor(COLOURS[colours[c]]) + noise - 15).clamp(0, 255).to(torch.uint8)
+        data["word"][i, motion:length] = torch.tensor(sentence).repeat_interleave(2)
+        data["mask"][i, :length] = True
+        data["interaction"][i] = torch.tensor(sentence)
+    return data
+
+
+def loader(data: TensorDict, batch_size: int = 32, shuffle: bool = False) -> DataLoader:
+    sampler = (RandomSampler if shuffle else SequentialSampler)(range(len(data)))
+    return DataLoader(data, sampler=BatchSampler(sampler, batch_size, drop_last=False), batch_size=None, collate_fn=lambda b: b)
+
+
+def encoders(joints: bool = True, dropout: float = 0.0) -> dict[str, nn.Module]:
+    out = {"vision": ConvEncoder(channels=(8, 16), pool_size=(2, 2), dropout=dropout)}
+    if joints:
+        out["joints"] = JointEncoder()
+    out["language"] = LanguageEncoder()
+    return out
+
+
+def small_model(**kwargs) -> FusionLSTM:
+    kwargs.setdefault("encoders", encoders())
+    kwargs.setdefault("core", partial(LSTMCore, hidden_size=32))
+    return FusionLSTM(**kwargs)
+
+
+class GRUCore(RecurrentCore):
+    """A researcher's own core, outside mmlang, plugged in through the config's ``_target_``."""
+
+    def __init__(self, in_features: int, hidden_size: int = 16) -> None:
+        super().__init__(in_features, hidden_size)
+        self.gru = nn.GRU(in_features, hidden_size, batch_first=True)
+
+    def forward(self, x: Tensor, state: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        return self.gru(x, state)
+
+
+class TinyData(L.LightningDataModule):
+    """Named test sets, the way the project's DataModule provides them."""
+
+    test_set_names = ["test_a", "test_b"]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.train, self.val = synthetic_data(384, seed=1), synthetic_data(96, seed=2)
+        self.tests = [synthetic_data(48, seed=3), synthetic_data(32, seed=4)]
+
+    def train_dataloader(self) -> DataLoader:
+        return loader(self.train, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return loader(self.val, batch_size=96)
+
+    def test_dataloader(self) -> list[DataLoader]:
+        return [loader(t) for t in self.tests]
+
+
+# --------------------------------------------------------------------------- encoders
+
+
+@pytest.mark.parametrize("size", [(72, 128), (32, 32), (16, 24)])
+def test_conv_encoder_shapes(size: tuple[int, int]) -> None:
+    encoder = ConvEncoder()
+    assert encoder.in_keys == ("pixels",) and encoder.out_features == 32
+    assert encoder(torch.zeros(2, 3, *size, 3, dtype=torch.uint8)).shape == (2, 3, 32)
+
+
+def test_joint_encoder_maps_joint_ranges_to_unit_interval() -> None:
+    encoder = JointEncoder()
+    assert encoder.in_keys == ("joints",) and encoder.out_features == 6
+    low = torch.tensor([-180.0, -90, -90, -180, -90, -180])
+    high = torch.tensor([180.0, 90, 135, 180, 90, 180])
+    out = encoder(torch.stack([low, high]).view(1, 2, 6))
+    assert out.shape == (1, 2, 6)
+    assert torch.allclose(out[0, 0], -torch.ones(6)) and torch.allclose(out[0, 1], torch.ones(6))
+
+
+def test_language_encoder_one_hot_and_mask_neurons() -> None:
+    encoder = LanguageEncoder()
+    assert encoder.out_features == 24
+    slot_mask = torch.tensor([[[True, False, True]] * 2])  # action and object active
+    out = encoder(torch.tensor([[WORD_ID["red"], -1]]), slot_mask)
+    assert out.shape == (1, 2, 24)
+    assert out[0, 0, :21].argmax() == WORD_ID["red"] and out[0, 0, :21].sum() == 1
+    assert out[0, 1, :21].sum() == 0  # no word input at all
+    assert MASK_NEURON_SLOTS == ("object", "colour", "action")
+    assert out[0, 0, 21:].tolist() == [1.0, 0.0, 1.0]
+    neurons = encoder(torch.zeros(1, 1, dtype=torch.long), torch.tensor([[[True, False, False]]]))[0, 0, 21:]
+    assert neurons.tolist() == [0.0, 0.0, 1.0]  # the action slot is the last neuron
+    assert [SLOTS[i] for i in MASK_NEURON_INDEX] == list(MASK_NEURON_SLOTS)
+
+
+# --------------------------------------------------------------------------- VGG-16
+
+
+@pytest.fixture(scope="session")
+def vgg_weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A randomly initialised torchvision vgg16 state dict (its conv part, plus a classifier
+    key that loading must skip); the 120 M classifier weights would only cost time."""
+    with torch.device("meta"):
+        vgg = torchvision.models.vgg16(weights=None)
+    features = vgg.features.to_empty(device="cpu")
+    for layer in features:
+        if isinstance(layer, nn.Conv2d):
+            layer.reset_parameters()
+    state = {f"features.{k}": v for k, v in features.state_dict().items()}
+    state["classifier.6.bias"] = torch.zeros(1000)
+    path = tmp_path_factory.mktemp("weights") / "vgg16_random.pth"
+    torch.save(state, path)
+    return path
+
+
+def test_vgg16_loads_weights_path_frozen(vgg_weights: Path) -> None:
+    encoder = VGG16Encoder(weights_path=vgg_weights)
+    saved = torch.load(vgg_weights, weights_only=True)
+    loaded = encoder.backbone.features.state_dict()
+    assert all(torch.equal(loaded[k], saved[f"features.{k}"]) for k in loaded)
+    assert not any(p.requires_grad for p in encoder.backbone.parameters())
+    assert all(p.requires_grad for p in encoder.head.parameters())
+    encoder.train()
+    assert not encoder.backbone.training and encoder.head.training
+    assert encoder.in_keys == ("pixels",) and encoder.out_features == 32
+    assert encoder(torch.zeros(2, 3, 32, 32, 3, dtype=torch.uint8)).shape == (2, 3, 32)
+
+
+def test_vgg16_without_weights_fails_clearly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(WeightsUnavailableError, match="weights_path"):
+        VGG16Encoder(weights_path=tmp_path / "missing.pth")
+    with pytest.raises(WeightsUnavailableError, match="never used with random weights"):
+        VGG16Encoder(weights=None)
+
+    def offline(*args, **kwargs):
+        raise URLError("no network")
+
+    monkeypatch.setattr(torchvision.models.VGG16_Weights.IMAGENET1K_V1.__class__, "get_state_dict", offline)
+    with pytest.raises(WeightsUnavailableError, match=r"vgg16-397923af\.pth.*checkpoints.*weights_path"):
+        VGG16Encoder(weights="IMAGENET1K_V1")
+
+
+def test_vgg16_feature_cache_matches_pixels(vgg_weights: Path, tmp_path: Path) -> None:
+    path = tmp_path / "data"
+    synthetic_data(4, size=(32, 32)).memmap_(path)
+    cached = VGG16Encoder(weights_path=vgg_weights, cached=True, cache_dtype="float32", batch_size=20)
+    assert cached.in_keys == ("vgg16_features",) and cached.backbone is None
+    cached.precompute(path)
+    assert cache_complete(path, "vgg16_features")
+    data = TensorDict.load_memmap(path)  # the features are stored with the frames
+    features, mask = data["vgg16_features"], data["mask"]
+    assert features.shape == (4, 10, 25088) and features.dtype == torch.float32
+    assert (~mask).any() and (features[~mask] == 0).all()
+
+    direct = VGG16Encoder(weights_path=vgg_weights).eval()
+    cached.head.load_state_dict(direct.head.state_dict())
+    cached.eval()
+    with torch.no_grad():
+        assert torch.allclose(direct(data["pixels"])[mask], cached(features)[mask], atol=1e-5)
+
+    cached.weights_path = tmp_path / "gone.pth"  # a complete cache needs no weights
+    cached.precompute(path)
+
+
+# --------------------------------------------------------------------------- curriculum
+
+
+def test_curriculum_frequencies() -> None:
+    n = 60_000
+    mask = SlotCurriculum(seed=0).draw(n)
+    counts = torch.bincount(mask.sum(dim=1), minlength=4).float() / n
+    assert counts[0] == 0
+    assert torch.allclose(counts[1:], torch.tensor([0.15, 0.45, 0.40]), atol=0.01)
+    for k, p in ((1, 0.15), (2, 0.45)):  # within a size, every configuration equally often
+        configs = mask[mask.sum(dim=1) == k].long() @ torch.tensor([1, 2, 4])
+        shares = torch.bincount(configs, minlength=8).float()[configs.unique()] / n
+        assert len(shares) == 3 and torch.allclose(shares, torch.full((3,), p / 3), atol=0.01)
+    assert torch.equal(SlotCurriculum(seed=3).draw(50), SlotCurriculum(seed=3).draw(50))
+
+
+def test_mask_words_silences_inactive_slots_on_all_frames() -> None:
+    words = torch.tensor([[0, 3, 3, 3, 18, 18, 7, 7, 7]] * 3)
+    slot_mask = torch.tensor([[True, False, True], [False, True, False], [True, True, True]])
+    masked = mask_words(words, slot_mask)
+    assert masked[0].tolist() == [0, 3, 3, 3, 0, 0, 7, 7, 7]
+    assert masked[1].tolist() == [0, 0, 0, 0, 18, 18, 0, 0, 0]
+    assert torch.equal(masked[2], words[2])
+
+
+def test_teacher_forcing_feeds_previous_masked_word() -> None:
+    """The language input at t is the masked target of t-1 (n/a at t = 0), on every frame."""
+    model = small_model().eval()
+    batch = synthetic_data(6)
+    slot_mask = torch.tensor([[True, False, True], [False, True, False], [True, True, False]] * 2)
+    seen = {}
+    model.encoders["language"].register_forward_hook(lambda m, args, out: seen.update(word=args[0], slots=args[1]))
+    model(batch, "teacher_forced", slot_mask)
+    target = mask_words(batch["word"], slot_mask)
+    assert (seen["word"][:, 0] == NA).all()
+    assert torch.equal(seen["word"][:, 1:], target[:, :-1])
+    assert torch.equal(seen["slots"], slot_mask.unsqueeze(1).expand_as(seen["slots"]))
+    slot_of = torch.tensor(SLOT_OF_WORD)
+    for i in range(len(batch)):  # an inactive slot's word never occurs, in input or target
+        for s in (~slot_mask[i]).nonzero().flatten():
+            assert not (slot_of[seen["word"][i]] == s).any() and not (slot_of[target[i]] == s).any()
+
+
+@pytest.mark.filterwarnings("ignore:You are trying to `self.log")
+def test_training_step_uses_the_curriculum_in_input_and_target() -> None:
+    model = small_model().eval()  # no dropout: the step is deterministic
+    batch = synthetic_data(6)
+    slot_mask = torch.tensor([[False, True, False]] * 6)
+    model.curriculum.draw = lambda n, device=None: slot_mask
+    loss = model.training_step(batch, 0)
+    logits = model(batch, "teacher_forced", slot_mask)
+    mask = batch["mask"]
+    assert torch.allclose(loss, F.cross_entropy(logits[mask], mask_words(batch["word"], slot_mask)[mask]))
+
+
+# --------------------------------------------------------------------------- language modes
+
+
+def test_free_running_never_reads_the_target_words() -> None:
+    model = small_model().eval()
+    batch = synthetic_data(8)
+    pred = model.predict_sentences(batch)
+    changed = batch.clone()
+    changed["word"] = torch.randint(0, 21, changed["word"].shape)
+    assert torch.equal(model.predict_sentences(changed), pred)
+    without = {k: v for k, v in batch.items() if k != "word"}
+    assert torch.equal(model.predict_sentences(without), pred)
+    assert not torch.equal(model.predict_sentences(changed, "teacher_forced"), model.predict_sentences(batch, "teacher_forced"))
+
+
+def test_free_running_feeds_back_its_own_predictions() -> None:
+    """Teacher-forcing the model's own free-running words reproduces its free-running logits:
+    the fed-back word is the previous argmax and the step-wise core equals the whole-sequence one."""
+    model = small_model().eval()
+    batch = synthetic_data(8)
+    with torch.no_grad():
+        free = model(batch, "free_running")
+        own = batch.clone()
+        own["word"] = free.argmax(dim=-1)
+        forced = model(own, "teacher_forced")
+    assert torch.allclose(free, forced, atol=1e-5)
+
+
+def test_no_language_gives_zero_word_input_and_mask_neurons() -> None:
+    model = small_model().eval()
+    seen = {}
+    model.encoders["language"].register_forward_hook(lambda m, args, out: seen.update(out=out))
+    model(synthetic_data(4), "no_language")
+    assert (seen["out"][..., :21] == 0).all() and (seen["out"][..., 21:] == 1).all()
+    with pytest.raises(ValueError, match="unknown language mode"):
+        model(synthetic_data(2), "oracle")
+
+
+# --------------------------------------------------------------------------- fusion and configs
+
+
+def test_fusion_input_size_is_computed_from_the_encoders() -> None:
+    assert small_model().in_features == 32 + 6 + 24
+    no_joints = small_model(encoders=encoders(joints=False))
+    assert no_joints.in_features == 32 + 24 and no_joints.core.lstm.input_size == 56
+    assert no_joints.batch_keys == ["pixels", "word", "mask", "interaction"]
+
+
+def test_hydra_config_composes_and_swaps_encoders() -> None:
+    with initialize_config_dir(CONF_DIR, version_base="1.3"):
+        cfg = compose(overrides=["+model=fusion_lstm"])
+        model = instantiate(cfg.model)
+        assert list(model.encoders) == ["vision", "joints", "language"]
+        assert isinstance(model.encoders["vision"], ConvEncoder)
+        assert model.in_features == 62 and model.core.lstm.hidden_size == 256
+        optimizers = model.configure_optimizers()
+        assert optimizers["optimizer"].param_groups[0]["lr"] == 1e-3
+        scheduler = optimizers["lr_scheduler"]
+        assert scheduler["monitor"] == "val/free_running/sentence_acc"
+        assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
+
+        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=vgg16"]
+        model = instantiate(compose(overrides=overrides).model)
+        assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
+        assert model.encoders["vision"].in_keys == ("vgg16_features",)  # cached: no weights needed yet
+        assert model.batch_keys == ["vgg16_features", "word", "mask", "interaction"]
+
+
+def test_custom_core_plugs_in_through_config() -> None:
+    core = instantiate(OmegaConf.create({"_target_": f"{__name__}.GRUCore", "_partial_": True, "hidden_size": 16}))
+    model = small_model(core=core)
+    assert isinstance(model.core, GRUCore) and model.head.in_features == 16
+    before = [p.detach().clone() for p in model.core.parameters()]
+    trainer = L.Trainer(fast_dev_run=1, accelerator="cpu", logger=False, enable_progress_bar=False, enable_model_summary=False)
+    data = synthetic_data(8)
+    trainer.fit(model, loader(data, 8), loader(data, 8))
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.core.parameters()))
+
+
+def test_tiny_training_learns_the_sentences(seed: int = 0) -> None:
+    """A real Lightning run on learnable synthetic interactions; then named test sets."""
+    L.seed_everything(seed, verbose=False)
+    model = small_model(
+        core=partial(LSTMCore, hidden_size=64),
+        optimizer=partial(torch.optim.Adam, lr=1e-2),
+        # Patience 5 would cut the rate while the tiny run's sentences are all still wrong.
+        scheduler=partial(torch.optim.lr_scheduler.ReduceLROnPlateau, mode="max", factor=0.1, patience=20),
+        test_modes=("free_running", "teacher_forced", "no_language"),
+    )
+    losses: list[float] = []
+
+    class RecordLoss(L.Callback):
+        def on_train_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+            losses.append(float(trainer.callback_metrics["train/teacher_forced/loss_epoch"]))
+
+    data = TinyData()
+    trainer = L.Trainer(
+        max_epochs=20,
+        accelerator="cpu",
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        callbacks=[RecordLoss()],
+    )
+    trainer.fit(model, datamodule=data)
+    assert losses[-1] < 0.5 * losses[0]
+    val = model.results["val"]["free_running"]
+    assert val["sentence_acc"] > 0.6, val  # chance: 1/12 sentences
+    assert "val/free_running/sentence_acc" in trainer.callback_metrics
+
+    results = trainer.test(model, datamodule=data, verbose=False)
+    assert results[0]["test_a/free_running/sentence_acc"] > 0.6
+    assert "test_b/no_language/sentence_acc" in results[1]
+    assert "test_a/free_running/slot_acc/colour" in results[0]
+    assert any(k.startswith("test_b/free_running/interaction_acc/") for k in results[1])
+    detail = model.results["test_b"]["free_running"]
+    assert detail["confusion"].shape == (21, 21) and detail["confusion"].sum() == data.tests[1]["mask"].sum()
+    assert detail["n_sentences"] == 32
+
+    pred = trainer.predict(model, loader(data.tests[0], 16))[0]
+    target_words, _ = decode_sentences(data.tests[0]["word"][:16], data.tests[0]["mask"][:16])
+    assert sentence_match(pred["words"], target_words).float().mean() > 0.6
+
+
+def test_test_sets_need_names() -> None:
+    model = small_model()
+    trainer = L.Trainer(accelerator="cpu", logger=False, enable_progress_bar=False, enable_model_summary=False)
+    data = synthetic_data(4)
+    with pytest.raises(ValueError, match="test_set_names"):
+        trainer.test(model, [loader(data), loader(data)], verbose=False)
+    trainer.test(model, loader(data), verbose=False)
+    assert set(model.results) == {"test"}
