@@ -56,6 +56,8 @@ class PutDown(Action):
         ]
 
     def judge(self, before: Outcome, after: Outcome, target: Target) -> str | None:
+        if before.position[2] < LIFT or before.fingers_touching < 2:
+            return "object was not held above the table at the start"
         if not after.on_table:
             return "object left the table"
         if after.position[2] > 0.01:

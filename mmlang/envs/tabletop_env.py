@@ -96,6 +96,8 @@ class TabletopEnv(EnvBase):
             motion_done=Binary(n=1, shape=(1,), dtype=torch.bool),
         )
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
+        flag = Binary(n=1, shape=(1,), dtype=torch.bool)
+        self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone())
 
     # --- episodes ------------------------------------------------------------------------
     def _set_seed(self, seed: int | None) -> None:
@@ -154,9 +156,8 @@ class TabletopEnv(EnvBase):
         target = target_from_state(pose, placement.name, self.world.left_direction)
         tool = (placement.x, placement.y, target.grasp_height + CARRY_HEIGHT)
         arm_q = self.kinematics.solve(top_down_tcp(tool, target.grip_yaw), self.home_q)
-        self.tabletop.reset_arm(arm_q, target.geometry.width_along_grasp)
         self.tabletop.raise_object(0, CARRY_HEIGHT)
-        self.tabletop.advance(arm_q, CLOSED)
+        self.tabletop.reset_arm(arm_q, target.geometry.width_along_grasp, grip=CLOSED)
 
     def _outcome(self) -> Outcome:
         pose = self.tabletop.object_poses()[0]
