@@ -42,7 +42,7 @@ def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], pat
     rows = [(title, frames[i:i + columns], words[i:i + columns], i)
             for title, frames, words in episodes for i in range(0, len(frames), columns)]
     h, w = episodes[0][1].shape[1:3]
-    fig, axes = plt.subplots(len(rows), columns, figsize=(columns * w / 80, len(rows) * (h / 80 + 0.35)),
+    fig, axes = plt.subplots(len(rows), columns, figsize=(max(8.0, columns * w / 80), len(rows) * (h / 80 + 0.6)),
                              squeeze=False)
     for r, (title, frames, words, start) in enumerate(rows):
         for c in range(columns):
@@ -53,7 +53,8 @@ def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], pat
                 ax.set_title(f"{start + c}: {VOCABULARY[words[c]]}", fontsize=7,
                              color="black" if words[c] == 0 else "crimson")
         if start == 0:
-            axes[r, 0].text(0, -0.45, title, transform=axes[r, 0].transAxes, fontsize=9, weight="bold")
+            axes[r, 0].text(0, 1.0 + 22 / (h / 80 * 72 + 1), title, transform=axes[r, 0].transAxes, fontsize=9,
+                            weight="bold", va="bottom")
     fig.tight_layout(h_pad=1.2)
     fig.savefig(path, dpi=80)
     plt.close(fig)

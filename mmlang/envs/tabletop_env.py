@@ -18,13 +18,13 @@ from torchrl.data import Binary, Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from mmlang.actions import Outcome, action_for
-from mmlang.actions.grasp import CARRY_HEIGHT, CLOSED
-from mmlang.envs.scripted import target_from_state
+from mmlang.actions.grasp import PickUp
+from mmlang.envs.scripted import joint_trajectory, target_from_state
 from mmlang.language import NA, VOCABULARY, WORD_ID, sentence_ids, speech_schedule
 from mmlang.sim import RENDERER
 from mmlang.sim.objects import COLOURS, object_names
-from mmlang.sim.robot import ARM_JOINTS, FINGER_MIN_GAP, FINGER_TRAVEL, ArmKinematics, top_down_tcp
-from mmlang.sim.tabletop import Placement, Tabletop, WorldConfig, sample_placements
+from mmlang.sim.robot import ARM_JOINTS, FINGER_MIN_GAP, FINGER_TRAVEL, ArmKinematics, IKError, top_down_tcp
+from mmlang.sim.tabletop import Tabletop, WorldConfig, sample_placements
 
 log = logging.getLogger(__name__)
 
@@ -135,9 +135,9 @@ class TabletopEnv(EnvBase):
         self.tabletop.set_objects(placements)
         self.tabletop.reset_arm(self.home_q, self.world.home_opening)
         self._action = action_for(action_word)
-        if self._action.starts_held:
-            self._hold(placements[0])
         self.tabletop.settle(0.2)
+        if self._action.starts_held:
+            self._pick_up_unrecorded(obj)
         self._interaction = interaction
         self._ids = torch.tensor(sentence_ids(action_word, colour, obj), dtype=torch.int64)
         self._distractor_ids = torch.tensor(
@@ -150,14 +150,18 @@ class TabletopEnv(EnvBase):
         self.failure_reason: str | None = None
         return self._observe(NA)
 
-    def _hold(self, placement: Placement) -> None:
-        """Start "put down" with the object between the closed fingers, carried above its spot."""
-        pose = np.array([placement.x, placement.y, 0.0, np.cos(placement.yaw / 2), 0, 0, np.sin(placement.yaw / 2)])
-        target = target_from_state(pose, placement.name, self.world.left_direction)
-        tool = (placement.x, placement.y, target.grasp_height + CARRY_HEIGHT)
-        arm_q = self.kinematics.solve(top_down_tcp(tool, target.grip_yaw), self.home_q)
-        self.tabletop.raise_object(0, CARRY_HEIGHT)
-        self.tabletop.reset_arm(arm_q, target.geometry.width_along_grasp, grip=CLOSED)
+    def _pick_up_unrecorded(self, obj: str) -> None:
+        """Start "put down" with the object held above its spot, by really picking it up first
+        (simulated, not recorded); if that grasp fails, the put-down is judged a failure."""
+        target = target_from_state(self.tabletop.object_poses()[0], obj, self.world.left_direction)
+        try:
+            arm, openings = joint_trajectory(PickUp().plan(target), self.home_q, self.world.home_opening,
+                                             self.world.fps, self.kinematics)
+        except IKError:
+            return
+        for q, opening in zip(arm, openings):
+            self.tabletop.advance(q, float(opening))
+        self.tabletop.settle(0.2)
 
     def _outcome(self) -> Outcome:
         pose = self.tabletop.object_poses()[0]

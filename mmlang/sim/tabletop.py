@@ -161,20 +161,13 @@ class Tabletop:
             self.objects.append(entity)
         return self.objects
 
-    def reset_arm(self, arm_q: np.ndarray, opening: float, grip: float | None = None) -> None:
-        """Put the arm at rest at ``arm_q`` with the gripper ``opening`` metres wide; with
-        ``grip``, the fingers' target is that opening at once, squeezing what lies between."""
+    def reset_arm(self, arm_q: np.ndarray, opening: float) -> None:
+        """Put the arm at rest at ``arm_q`` with the gripper ``opening`` metres wide."""
         fingers = finger_target(opening)
         self.robot.set_qpos(np.concatenate([arm_q, [fingers, fingers]]).astype(np.float32))
         self.robot.set_qvel(np.zeros(self.robot.dof, dtype=np.float32))
-        target_opening = opening if grip is None else grip
-        self._target, self._opening = np.asarray(arm_q, float).copy(), target_opening
-        self._apply_targets(self._target, target_opening)
-
-    def raise_object(self, index: int, height: float) -> None:
-        """Lift object ``index`` straight up by ``height`` (episode set-up only)."""
-        entity = self.objects[index]
-        entity.set_pose(sapien.Pose(entity.pose.p + np.array([0.0, 0.0, height]), entity.pose.q))
+        self._target, self._opening = np.asarray(arm_q, float).copy(), opening
+        self._apply_targets(self._target, opening)
 
     def settle(self, seconds: float) -> None:
         """Run physics without moving the targets, so objects come to rest before recording."""

@@ -99,10 +99,24 @@ class VGG16Backbone(nn.Module):
         return out.reshape(*pixels.shape[:-3], VGG16_FEATURES)
 
 
-def cache_complete(path: str | Path, key: str) -> bool:
-    """Whether the memory-mapped data set at ``path`` holds a finished feature cache ``key``."""
+def weights_fingerprint(weights: str | None, weights_path: str | Path | None) -> str:
+    """What identifies the backbone's weights: a cache made with other weights is stale."""
+    if weights_path is not None:
+        path = Path(weights_path).expanduser().resolve()
+        if not path.is_file():
+            raise WeightsUnavailableError(f"VGG-16 weights_path={str(path)!r} is not a file; pass the path of a torchvision vgg16 state_dict (.pth).")
+        return f"file:{path}:{path.stat().st_size}:{int(path.stat().st_mtime)}"
+    if weights is None:
+        raise WeightsUnavailableError("VGG-16 needs pretrained weights: give weights='IMAGENET1K_V1' or weights_path=...; it is never used with random weights.")
+    return f"torchvision:{weights}"
+
+
+def cache_complete(path: str | Path, key: str, fingerprint: str = "") -> bool:
+    """Whether the memory-mapped data set at ``path`` holds a finished feature cache ``key``
+    computed with the weights ``fingerprint``."""
     path = Path(path)
-    return (path / f"{key}.complete").exists() and key in TensorDict.load_memmap(path).keys()
+    marker = path / f"{key}.complete"
+    return marker.exists() and marker.read_text() == fingerprint and key in TensorDict.load_memmap(path).keys()
 
 
 def cache_vgg16_features(
@@ -114,6 +128,7 @@ def cache_vgg16_features(
     device: torch.device | str | None = None,
     pixels_key: str = "pixels",
     mask_key: str = "mask",
+    fingerprint: str = "",
 ) -> None:
     """Compute the backbone's features of every valid frame of the memory-mapped data set at
     ``path`` (a ``TensorDict.memmap_`` directory) and add them to it as ``key`` ``[N, T, 25088]``,
@@ -124,8 +139,9 @@ def cache_vgg16_features(
     open the data set (``TensorDict.load_memmap(path)`` then sees the new key).
     """
     path = Path(path)
-    if cache_complete(path, key):
+    if cache_complete(path, key, fingerprint):
         return
+    (path / f"{key}.complete").unlink(missing_ok=True)
     data = TensorDict.load_memmap(path).memmap_(path)  # memory-mapped mode (no copy), so it can grow
     n, t = data[pixels_key].shape[:2]
     out = data[key] if key in data.keys() else data.make_memmap(key, (n, t, VGG16_FEATURES), dtype=dtype)
@@ -139,7 +155,7 @@ def cache_vgg16_features(
             frames = data[pixels_key][start : start + per_step][valid]
             out[start : start + per_step][valid] = backbone(frames.to(device)).to("cpu", dtype)
             progress.update(len(frames))
-    (path / f"{key}.complete").touch()
+    (path / f"{key}.complete").write_text(fingerprint)
 
 
 class VGG16Encoder(Encoder):
@@ -166,6 +182,9 @@ class VGG16Encoder(Encoder):
         self.weights, self.weights_path = weights, weights_path
         self.cached, self.pixels_key, self.features_key = cached, pixels_key, features_key
         self.cache_dtype, self.batch_size = getattr(torch, cache_dtype), batch_size
+        self.fingerprint = weights_fingerprint(weights, weights_path)
+        if cached and weights_path is None:
+            load_vgg16_features_state(weights)  # fail now, not after data generation, when weights cannot be had
         self.backbone = None if cached else VGG16Backbone(weights, weights_path, chunk_size=batch_size)
         self.head = nn.Sequential(nn.Linear(VGG16_FEATURES, out_features), nn.Dropout(dropout))
 
@@ -176,10 +195,11 @@ class VGG16Encoder(Encoder):
     def precompute(self, path: str | Path) -> None:
         """With ``cached=True``: add ``features_key`` to the data set at ``path`` unless complete
         (weights are loaded only when there is something to compute)."""
-        if not self.cached or cache_complete(path, self.features_key):
+        if not self.cached or cache_complete(path, self.features_key, self.fingerprint):
             return
         backbone = VGG16Backbone(self.weights, self.weights_path, chunk_size=self.batch_size)
-        cache_vgg16_features(path, backbone, self.features_key, self.cache_dtype, self.batch_size, pixels_key=self.pixels_key)
+        cache_vgg16_features(path, backbone, self.features_key, self.cache_dtype, self.batch_size,
+                             pixels_key=self.pixels_key, fingerprint=self.fingerprint)
 
 
 class ConvEncoder(Encoder):

@@ -1,0 +1,158 @@
+"""Datasets on disk: generation with real SAPIEN (tiny images), worker-independent bytes,
+resuming, refusal of broken or mismatching data, and the DataModule's batches."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from mmlang.data import generate as generation
+from mmlang.data.conditions import TEST_GENERALIZATION_V2, TRAIN, Condition, HeldOutLeakError
+from mmlang.data.datamodule import StudyDataModule
+from mmlang.data.storage import DATA_DIR, META_FILE, SPEC_FILE, DatasetError, SplitSpec, load_split, world_from_config
+from mmlang.language import WORD_ID
+
+TINY_WORLD = world_from_config(32, 18)
+KEYS = ("pixels", "joints", "word", "mask", "interaction", "distractor", "length")
+
+
+@pytest.fixture(scope="module")
+def condition() -> Condition:
+    return Condition(
+        name="tiny_v2", actions=["pushed left", "pushed right", "picked up"], visible_objects=2,
+        colours={"banana": ["yellow"], "football": ["white"], "bottle": ["brown"], "ring": ["red", "blue"]},
+        held_out=[["pushed left", "yellow", "banana"]], constant=[["pushed right", "white", "football"]],
+    )
+
+
+@pytest.fixture(scope="module")
+def reference(condition: Condition, tmp_path_factory: pytest.TempPathFactory) -> tuple[SplitSpec, Path]:
+    """An uninterrupted one-worker generation of 6 training episodes."""
+    root = tmp_path_factory.mktemp("reference")
+    spec = SplitSpec(condition, TRAIN, 6, seed=3, world=TINY_WORLD)
+    generation.generate(spec, root, workers=1, progress=False)
+    return spec, root
+
+
+def _same(a, b) -> bool:
+    return all(torch.equal(a[k], b[k]) for k in KEYS)
+
+
+def test_generated_split_is_complete_balanced_and_leak_free(reference, condition: Condition) -> None:
+    spec, root = reference
+    td = load_split(spec, root)
+    held_out = torch.tensor([WORD_ID[w] for w in ("pushed left", "yellow", "banana")])
+    assert not (td["interaction"] == held_out).all(dim=1).any()
+    assert td["done"].all() and (td["length"] > 15).all()
+    assert (td["mask"].sum(1) == td["length"]).all()
+    assert (td["distractor"][:, 1] != 0).all()  # V2: every episode has a distractor
+    meta = json.loads((spec.directory(root) / META_FILE).read_text())
+    counts = meta["counts"]
+    assert sum(counts.values()) == 6 and max(counts.values()) - min(counts.values()) <= 1
+    assert {"mmlang", "sapien"} <= set(meta["versions"]) and "renderer" in meta
+    assert (spec.directory(root) / "card.md").read_text().startswith("# Dataset card")
+    assert (spec.directory(root) / "samples.png").stat().st_size > 1000
+
+
+def test_two_workers_write_the_same_bytes(reference, tmp_path: Path) -> None:
+    spec, root = reference
+    generation.generate(spec, tmp_path, workers=2, progress=False)
+    assert _same(load_split(spec, root), load_split(spec, tmp_path))
+
+
+def test_interrupted_generation_resumes_to_the_same_dataset(reference, tmp_path: Path,
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    spec, root = reference
+    real_render, calls = generation._render, []
+
+    def interrupted(episode):
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # what Ctrl-C raises mid-run
+        calls.append(episode.index)
+        return real_render(episode)
+
+    monkeypatch.setattr(generation, "_render", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        generation.generate(spec, tmp_path, workers=1, progress=False)
+    with pytest.raises(DatasetError, match="incomplete"):
+        load_split(spec, tmp_path)
+    monkeypatch.setattr(generation, "_render", lambda e: calls.append(e.index) or real_render(e))
+    generation.generate(spec, tmp_path, workers=1, progress=False)
+    assert len(calls) == 6  # 3 before the interruption, the other 3 after: nothing redone
+    assert _same(load_split(spec, root), load_split(spec, tmp_path))
+
+
+def test_corrupted_or_mismatching_data_is_refused(reference, tmp_path: Path) -> None:
+    spec, root = reference
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(root, copy)
+    path = spec.directory(copy)
+    pixels = path / DATA_DIR / "pixels.memmap"
+    raw = bytearray(pixels.read_bytes())
+    raw[len(raw) // 3] ^= 0xFF
+    pixels.write_bytes(bytes(raw))
+    with pytest.raises(DatasetError, match="corrupted"):
+        load_split(spec, copy)
+
+    identity = json.loads((path / SPEC_FILE).read_text())
+    identity["seed"] = 99
+    (path / SPEC_FILE).write_text(json.dumps(identity))
+    with pytest.raises(DatasetError, match="different spec"):
+        load_split(spec, copy)
+
+    (pixels).unlink()
+    (path / SPEC_FILE).write_text(json.dumps(spec.identity(), sort_keys=True))
+    with pytest.raises(DatasetError, match="cannot be read"):
+        load_split(spec, copy)
+
+
+def test_a_leaking_dataset_is_refused_on_load(reference, condition: Condition, tmp_path: Path) -> None:
+    spec, root = reference
+    import shutil
+
+    shutil.copytree(root, tmp_path / "copy")
+    td = load_split(spec, tmp_path / "copy", verify=False)
+    td["interaction"][0] = torch.tensor([WORD_ID[w] for w in ("pushed left", "yellow", "banana")])
+    with pytest.raises(HeldOutLeakError):
+        load_split(spec, tmp_path / "copy", verify=False)
+
+
+def test_not_enough_disk_is_refused_before_rendering(condition: Condition, tmp_path: Path) -> None:
+    huge = SplitSpec(condition, TRAIN, 10**7, world=world_from_config(398, 224))
+    with pytest.raises(DatasetError, match="GB but only"):
+        generation.generate(huge, tmp_path, progress=False)
+    assert not any(tmp_path.rglob("*.memmap"))
+
+
+def test_impossible_requests_fail_before_rendering(condition: Condition) -> None:
+    with pytest.raises(ValueError, match="at least 1"):
+        SplitSpec(condition, TRAIN, 0)
+    with pytest.raises(ValueError, match="unknown split 'training'"):
+        SplitSpec(condition, "training", 4)
+
+
+def test_datamodule_serves_padded_masked_batches(condition: Condition, tmp_path: Path) -> None:
+    dm = StudyDataModule(condition, episodes={"train": 4, "val": 2, "test": 2}, image={"width": 32, "height": 18},
+                         root=tmp_path, test_sets=[TEST_GENERALIZATION_V2], batch_size=3)
+    dm.prepare_data()
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    t = int(batch["length"].max())
+    assert batch.batch_size == torch.Size([3])
+    assert batch["pixels"].shape == (3, t, 18, 32, 3) and batch["pixels"].dtype == torch.uint8
+    assert batch["joints"].shape == (3, t, 6) and batch["joints"].dtype == torch.float32
+    assert batch["word"].shape == (3, t) and batch["word"].dtype == torch.int64
+    assert batch["mask"].dtype == torch.bool and (batch["mask"].sum(1) == batch["length"]).all()
+    assert (batch["word"][~batch["mask"]] == 0).all()
+    names = dm.test_set_names
+    assert names == ["train_final", "val_final", TEST_GENERALIZATION_V2] and len(dm.test_dataloader()) == 3
+    test_batch = next(iter(dm.test_dataloader()[2]))
+    held_out = torch.tensor([WORD_ID[w] for w in ("pushed left", "yellow", "banana")])
+    assert (test_batch["interaction"] == held_out).all()
+    # the shared test set lives outside the condition's folder, for every condition to reuse
+    assert dm.split_paths()[TEST_GENERALIZATION_V2].parent.name == "tests"
