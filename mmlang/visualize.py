@@ -43,7 +43,7 @@ def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], pat
             for title, frames, words in episodes for i in range(0, len(frames), columns)]
     h, w = episodes[0][1].shape[1:3]
     fig, axes = plt.subplots(len(rows), columns, figsize=(max(8.0, columns * w / 80), len(rows) * (h / 80 + 0.6)),
-                             squeeze=False)
+                             squeeze=False, layout="constrained")
     for r, (title, frames, words, start) in enumerate(rows):
         for c in range(columns):
             ax = axes[r, c]
@@ -55,7 +55,6 @@ def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], pat
         if start == 0:
             axes[r, 0].text(0, 1.0 + 22 / (h / 80 * 72 + 1), title, transform=axes[r, 0].transAxes, fontsize=9,
                             weight="bold", va="bottom")
-    fig.tight_layout(h_pad=1.2)
     fig.savefig(path, dpi=80)
     plt.close(fig)
     return path

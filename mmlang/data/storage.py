@@ -31,6 +31,11 @@ META_FILE = "metadata.json"
 DATA_DIR = "episodes"
 
 
+#: The arrays every split holds (a model may add cached features beside them).
+SPLIT_KEYS = frozenset({"pixels", "joints", "word", "mask", "interaction", "distractor", "length", "attempts",
+                        "checksum", "done"})
+
+
 class DatasetError(RuntimeError):
     """A dataset on disk is incomplete, corrupted or not the one requested."""
 
@@ -96,8 +101,7 @@ def allocate(spec: SplitSpec, path: Path) -> TensorDict:
         "checksum": torch.zeros(n, dtype=torch.int64),
         "done": torch.zeros(n, dtype=torch.bool),
     }, batch_size=[n])
-    td = empty.memmap_like(path / DATA_DIR)
-    return td
+    return empty.memmap_like(path / DATA_DIR)
 
 
 def episode_checksum(td: TensorDict, index: int) -> int:
@@ -111,7 +115,11 @@ def episode_checksum(td: TensorDict, index: int) -> int:
 def open_split(path: Path) -> TensorDict:
     """The split's memory-mapped TensorDict, writable in place."""
     try:
-        return TensorDict.load_memmap(path / DATA_DIR)
+        td = TensorDict.load_memmap(path / DATA_DIR)
+        missing = sorted(SPLIT_KEYS - set(td.keys()))
+        if missing:
+            raise KeyError(f"missing arrays {missing}")
+        return td
     except Exception as error:  # noqa: BLE001  (any failure here means the files are damaged)
         raise DatasetError(f"dataset at {path} cannot be read ({error}); delete the folder and "
                            "generate it again (python tools/generate.py ...)") from error
