@@ -196,6 +196,8 @@ def test_vgg16_without_weights_fails_clearly(tmp_path: Path, monkeypatch: pytest
     monkeypatch.setattr(torchvision.models.VGG16_Weights.IMAGENET1K_V1.__class__, "get_state_dict", offline)
     with pytest.raises(WeightsUnavailableError, match=r"vgg16-397923af\.pth.*checkpoints.*weights_path"):
         VGG16Encoder(weights="IMAGENET1K_V1")
+    with pytest.raises(WeightsUnavailableError):  # cached too: at construction, before any data work
+        VGG16Encoder(weights="IMAGENET1K_V1", cached=True)
 
 
 def test_vgg16_feature_cache_matches_pixels(vgg_weights: Path, tmp_path: Path) -> None:
@@ -323,7 +325,7 @@ def test_fusion_input_size_is_computed_from_the_encoders() -> None:
     assert no_joints.batch_keys == ["pixels", "word", "mask", "interaction"]
 
 
-def test_hydra_config_composes_and_swaps_encoders() -> None:
+def test_hydra_config_composes_and_swaps_encoders(vgg_weights: Path) -> None:
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose(overrides=["+model=fusion_lstm"])
         model = instantiate(cfg.model)
@@ -336,10 +338,11 @@ def test_hydra_config_composes_and_swaps_encoders() -> None:
         assert scheduler["monitor"] == "val/free_running/sentence_acc"
         assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
 
-        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=vgg16"]
+        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=vgg16",
+                     f"model.encoders.vision.weights_path={vgg_weights}"]
         model = instantiate(compose(overrides=overrides).model)
         assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
-        assert model.encoders["vision"].in_keys == ("vgg16_features",)  # cached: no weights needed yet
+        assert model.encoders["vision"].in_keys == ("vgg16_features",)  # cached: reads precomputed features
         assert model.batch_keys == ["vgg16_features", "word", "mask", "interaction"]
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import lightning as L
 import torch
 from tensordict import TensorDict
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.generate import generate
@@ -61,13 +61,17 @@ class StudyDataModule(L.LightningDataModule):
         keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``).
         report_training_sets: also evaluate train and val in the test loop (as ``train_final``
             and ``val_final``): the study reports them computed with the final model.
+        samples_per_epoch: training episodes drawn per epoch (several shuffled passes when
+            larger than the split). Small-scale runs use it to keep the study's epoch-counted
+            schedule (LR patience) meaningful: 240 episodes are 5000/21 of a study epoch.
     """
 
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int = 0,
                  root: str | Path = "data", test_sets: Sequence[str] = TEST_SPLITS,
                  keys: Sequence[str] = ("pixels", "joints"), batch_size: int = 32, num_workers: int = 0,
                  pin_memory: bool = False, generation_workers: int = 1, max_frames: int = 40,
-                 verify: bool = True, report_training_sets: bool = True) -> None:
+                 verify: bool = True, report_training_sets: bool = True,
+                 samples_per_epoch: int | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
         if unknown:
@@ -83,6 +87,9 @@ class StudyDataModule(L.LightningDataModule):
         self.keys = list(dict.fromkeys([*keys, *BASE_KEYS]))
         self.batch_size, self.num_workers, self.pin_memory = batch_size, num_workers, pin_memory
         self.generation_workers, self.verify = generation_workers, verify
+        if samples_per_epoch is not None and samples_per_epoch < 1:
+            raise ValueError(f"samples_per_epoch must be a positive number of episodes or null, got {samples_per_epoch}")
+        self.samples_per_epoch = samples_per_epoch
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
         self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) for split, n in counts.items()}
@@ -107,17 +114,18 @@ class StudyDataModule(L.LightningDataModule):
         self.setup()
         return EpisodeDataset(self.data[split], self.keys)
 
-    def _loader(self, split: str, shuffle: bool) -> DataLoader:
-        return DataLoader(self.dataset(split), batch_size=self.batch_size, shuffle=shuffle,
+    def _loader(self, split: str, sampler: Sampler | None = None) -> DataLoader:
+        return DataLoader(self.dataset(split), batch_size=self.batch_size, sampler=sampler,
                           num_workers=self.num_workers, pin_memory=self.pin_memory, collate_fn=collate_trimmed,
                           persistent_workers=self.num_workers > 0)
 
     def train_dataloader(self) -> DataLoader:
-        return self._loader(TRAIN, shuffle=True)
+        data = self.dataset(TRAIN)
+        return self._loader(TRAIN, RandomSampler(data, num_samples=self.samples_per_epoch))
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader(VAL, shuffle=False)
+        return self._loader(VAL)
 
     def test_dataloader(self) -> list[DataLoader]:
-        return [self._loader(name.removesuffix("_final"), shuffle=False) for name in self.test_set_names]
+        return [self._loader(name.removesuffix("_final")) for name in self.test_set_names]
 

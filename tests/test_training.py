@@ -1,0 +1,111 @@
+"""train.py's configs and runs: every experiment composes and runs, a tiny real run learns,
+runs resume from checkpoints, and bad configs fail before any data work."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+import torchvision
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, open_dict
+from torch import nn
+
+from mmlang.training import ConfigError, run
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+
+
+def compose_run(output_dir: Path, data_dir: Path, *overrides: str) -> DictConfig:
+    """The config train.py would run, writing into ``output_dir`` and caching data in ``data_dir``."""
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("train", overrides=list(overrides), return_hydra_config=True)
+    HydraConfig().set_config(cfg)
+    with open_dict(cfg):
+        cfg.paths.output_dir = str(output_dir)
+        cfg.paths.data_dir = str(data_dir)
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One dataset cache for the whole session: every test asking for the same data reuses it."""
+    return tmp_path_factory.mktemp("data")
+
+
+@pytest.fixture(scope="session")
+def vgg16_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A torchvision vgg16 state dict file (random conv weights): the local-file loading path."""
+    with torch.device("meta"):
+        features = torchvision.models.vgg16(weights=None).features
+    features = features.to_empty(device="cpu")
+    for layer in features:
+        if isinstance(layer, nn.Conv2d):
+            layer.reset_parameters()
+    path = tmp_path_factory.mktemp("weights") / "vgg16.pth"
+    torch.save({f"features.{k}": v for k, v in features.state_dict().items()}, path)
+    return path
+
+
+@pytest.mark.parametrize("experiment", [None, *EXPERIMENTS])
+def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None, tmp_path: Path, data_dir: Path,
+                                                         vgg16_file: Path) -> None:
+    overrides = ["scale=tiny", "logger=csv", "+trainer.fast_dev_run=true"]
+    if experiment:
+        overrides.insert(0, f"experiment={experiment}")
+    if experiment == "study":
+        overrides.append(f"model.encoders.vision.weights_path={vgg16_file}")
+    cfg = compose_run(tmp_path, data_dir, *overrides)
+    metrics = run(cfg)
+    assert "test_generalization_v1" in metrics and "train_final" in metrics
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["config"]["data"]["condition"]["name"] == "v1_c6_o4_a4"
+    assert set(results["datasets"]) >= {"train", "val", "test_constant_v1", "test_generalization_v2"}
+    if experiment == "ablation_no_joints":
+        assert "joints" not in results["config"]["model"]["encoders"] or \
+            results["config"]["model"]["encoders"]["joints"] is None
+
+
+def test_tiny_real_training_learns(tmp_path: Path, data_dir: Path) -> None:
+    """A few dozen episodes, a few epochs: the loss falls and the constant test set (whose
+    interactions are trained) is described far above chance."""
+    cfg = compose_run(tmp_path, data_dir, "data=v1_c1_o4_a2", "scale=tiny", "logger=csv",
+                      "data.episodes.train=48", "data.episodes.val=8", "data.episodes.test=8",
+                      "data.batch_size=8", "trainer.max_epochs=25", "callbacks.best_checkpoint=null")
+    metrics = run(cfg)
+    logged = (tmp_path / "csv").rglob("metrics.csv")
+    import csv
+
+    rows = list(csv.DictReader(open(next(logged))))
+    losses = [float(r["train/teacher_forced/loss_epoch"]) for r in rows if r.get("train/teacher_forced/loss_epoch")]
+    assert losses[-1] < 0.6 * losses[0]
+    # chance of a right 3-word sentence is far below 1 %
+    assert metrics["test_constant_v1"]["free_running"]["sentence_acc"] >= 0.5
+    assert (tmp_path / "figures" / "sentence_accuracy.png").exists()
+
+
+def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
+    first = compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=1")
+    run(first)
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    steps = torch.load(last, weights_only=False)["global_step"]
+    resumed = compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=2", f"ckpt_path={last}")
+    run(resumed)
+    state = torch.load(last, weights_only=False)
+    assert state["epoch"] == 1 and state["global_step"] == 2 * steps
+
+
+@pytest.mark.parametrize("override, message", [
+    ("model.encoders.vision._target_=mmlang.models.encoders.NoSuchEncoder", "cannot build the model"),
+    ("model/encoders/vision=vgg16", "VGG-16"),
+    ("data.condition.visible_objects=3", "visible_objects"),
+])
+def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_path: Path) -> None:
+    cfg = compose_run(tmp_path, tmp_path / "data", "scale=tiny", "logger=csv", override)
+    with pytest.raises(ConfigError, match=message):
+        run(cfg)
+    assert not (tmp_path / "data").exists()

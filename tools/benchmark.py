@@ -1,0 +1,154 @@
+"""Benchmarks behind the README's figures, each reported against its natural ceiling.
+
+    python tools/benchmark.py generation --size 398x224 --episodes 6
+    python tools/benchmark.py workers --size 128x72 --episodes 24
+    python tools/benchmark.py training --episodes 64
+
+generation: recorded interactions (physics, IK, rendering) vs a render-only loop of the same
+    scene at the same size and shader (the renderer's ceiling).
+workers: dataset generation with 1 and 2 worker processes (scaling ratio).
+training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
+    same model and batches.
+Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+RESULTS = Path("outputs/benchmarks.jsonl")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    width, height = (int(v) for v in text.lower().split("x"))
+    return width, height
+
+
+def bench_generation(size: tuple[int, int], episodes: int) -> dict:
+    from mmlang.envs import ScriptedController, TabletopEnv
+    from mmlang.envs.recording import record
+    from mmlang.sim.tabletop import CameraConfig, WorldConfig
+
+    world = WorldConfig(camera=CameraConfig(width=size[0], height=size[1]))
+    env, controller = TabletopEnv(world), ScriptedController(world)
+    actions = ("pushed left", "pushed right", "picked up", "put down")
+    record(env, controller, ("pushed left", "red", "cup"), None, 0)  # shader compilation, once per process
+    frames, attempts = 0, 0
+    start = time.perf_counter()
+    for i in range(episodes):
+        rec = record(env, controller, (actions[i % 4], "blue", ("banana", "cup", "football", "ring")[i % 4]), None, i)
+        frames += rec.frames.shape[0]
+        attempts += rec.attempts
+    seconds = time.perf_counter() - start
+    tabletop = env.tabletop
+    n_render = max(60, frames)
+    start = time.perf_counter()
+    for _ in range(n_render):
+        tabletop.render()
+    render_fps = n_render / (time.perf_counter() - start)
+    fps = frames / seconds
+    return {"benchmark": "generation", "size": f"{size[0]}x{size[1]}", "shader": world.camera.shader,
+            "episodes": episodes, "attempts": attempts, "frames_per_s": fps, "interactions_per_s": episodes / seconds,
+            "render_only_fps": render_fps, "ratio_to_ceiling": fps / render_fps}
+
+
+def bench_workers(size: tuple[int, int], episodes: int) -> dict:
+    from mmlang.data.conditions import TRAIN, Condition
+    from mmlang.data.generate import generate
+    from mmlang.data.storage import SplitSpec, world_from_config
+
+    condition = Condition(name="bench", actions=["pushed left", "pushed right", "picked up", "put down"],
+                          visible_objects=1, colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
+    spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(*size))
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as root:
+            start = time.perf_counter()
+            generate(spec, root, workers=workers, progress=False)
+            rates[workers] = episodes / (time.perf_counter() - start)
+    return {"benchmark": "workers", "size": f"{size[0]}x{size[1]}", "episodes": episodes,
+            "episodes_per_s_1_worker": rates[1], "episodes_per_s_2_workers": rates[2], "scaling": rates[2] / rates[1]}
+
+
+def bench_training(episodes: int, epochs: int = 2) -> dict:
+    import lightning as L
+    from torch.nn import functional as F
+
+    from mmlang.data.conditions import TRAIN, Condition
+    from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
+    from mmlang.data.generate import generate
+    from mmlang.data.storage import SplitSpec, load_split, world_from_config
+    from mmlang.models import FusionLSTM
+    from mmlang.models.curriculum import mask_words
+    from mmlang.models.encoders import ConvEncoder, JointEncoder, LanguageEncoder
+
+    condition = Condition(name="bench", actions=["pushed left", "pushed right"], visible_objects=1,
+                          colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
+    spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(128, 72))
+    root = Path("data")
+    generate(spec, root, progress=True)
+    dataset = EpisodeDataset(load_split(spec, root), ["pixels", "joints", "word", "mask", "interaction", "length"])
+    loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
+    batches = list(loader)
+    n_frames = sum(int(b["mask"].sum()) for b in batches) * epochs
+
+    def model() -> FusionLSTM:
+        torch.manual_seed(0)
+        return FusionLSTM({"vision": ConvEncoder(), "joints": JointEncoder(), "language": LanguageEncoder()},
+                          scheduler=None)
+
+    lightning_model = model()
+    trainer = L.Trainer(max_epochs=epochs, accelerator="cpu", logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+    start = time.perf_counter()
+    trainer.fit(lightning_model, train_dataloaders=batches)
+    lightning_fps = n_frames / (time.perf_counter() - start)
+
+    plain = model()
+    optimizer = torch.optim.Adam(plain.parameters(), lr=1e-3)
+    plain.train()
+    start = time.perf_counter()
+    for _ in range(epochs):
+        for batch in batches:
+            slot_mask = plain.curriculum.draw(batch.shape[0], plain.device)
+            logits = plain(batch, "teacher_forced", slot_mask)
+            mask = batch["mask"]
+            loss = F.cross_entropy(logits[mask], mask_words(batch["word"], slot_mask)[mask])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+    plain_fps = n_frames / (time.perf_counter() - start)
+    return {"benchmark": "training", "episodes": episodes, "epochs": epochs, "frames": n_frames,
+            "lightning_frames_per_s": lightning_fps, "plain_frames_per_s": plain_fps,
+            "ratio": lightning_fps / plain_fps}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("benchmark", choices=("generation", "workers", "training"))
+    parser.add_argument("--size", type=parse_size, default=(398, 224))
+    parser.add_argument("--episodes", type=int, default=8)
+    args = parser.parse_args()
+    if args.benchmark == "generation":
+        result = bench_generation(args.size, args.episodes)
+    elif args.benchmark == "workers":
+        result = bench_workers(args.size, args.episodes)
+    else:
+        result = bench_training(args.episodes)
+    result["threads"] = torch.get_num_threads()
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    with RESULTS.open("a") as f:
+        f.write(json.dumps(result) + "\n")
+    print("| " + " | ".join(result) + " |")
+    print("|" + "---|" * len(result))
+    print("| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v) for v in result.values()) + " |")
+
+
+if __name__ == "__main__":
+    main()
