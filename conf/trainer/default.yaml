@@ -2,7 +2,7 @@ _target_: lightning.pytorch.Trainer
 default_root_dir: ${paths.output_dir}
 accelerator: auto
 devices: 1
-max_epochs: 40
+max_epochs: 30
 log_every_n_steps: 5
 check_val_every_n_epoch: 1
 gradient_clip_val: 1.0

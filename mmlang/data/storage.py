@@ -25,7 +25,7 @@ from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, p
 from mmlang.sim.tabletop import CameraConfig, WorldConfig
 
 #: Bump when the simulator or the layout changes what a spec's bytes are.
-DATA_FORMAT = 3
+DATA_FORMAT = 4
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"

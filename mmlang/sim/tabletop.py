@@ -40,7 +40,7 @@ class WorldConfig:
 
     camera: CameraConfig = field(default_factory=CameraConfig)
     fps: float = 5.0
-    physics_hz: float = 250.0
+    physics_hz: float = 125.0
     play_x: tuple[float, float] = (0.20, 0.33)
     play_y: tuple[float, float] = (-0.13, 0.13)
     table_half_size: tuple[float, float] = (0.5, 0.6)
