@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -45,9 +46,16 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, FusionLSTM, L.Trainer]:
 
 
 def _root_cause(error: BaseException) -> str:
-    while error.__cause__ is not None:
+    """The error Hydra's instantiation wrapped (whose message says what to fix)."""
+    while isinstance(error, InstantiationException) and error.__cause__ is not None:
         error = error.__cause__
     return f"{type(error).__name__}: {error}"
+
+
+def _resolved(cfg: DictConfig) -> dict[str, Any]:
+    """The run's config as plain data, without Hydra's own node (present in compose-API runs)."""
+    return {k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+            for k, v in cfg.items() if k != "hydra"}
 
 
 def prepare(datamodule: StudyDataModule, model: FusionLSTM) -> None:
@@ -72,7 +80,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
     if report is not None:
         report.context = {
-            "config": OmegaConf.to_container(cfg, resolve=True),
+            "config": _resolved(cfg),
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()},
             "seconds": {"data": generated - start, "training": trained - generated},
             "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,

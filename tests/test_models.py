@@ -206,7 +206,8 @@ def test_vgg16_feature_cache_matches_pixels(vgg_weights: Path, tmp_path: Path) -
     cached = VGG16Encoder(weights_path=vgg_weights, cached=True, cache_dtype="float32", batch_size=20)
     assert cached.in_keys == ("vgg16_features",) and cached.backbone is None
     cached.precompute(path)
-    assert cache_complete(path, "vgg16_features")
+    assert cache_complete(path, "vgg16_features", cached.fingerprint)
+    assert not cache_complete(path, "vgg16_features", "torchvision:IMAGENET1K_V1")  # other weights: stale
     data = TensorDict.load_memmap(path)  # the features are stored with the frames
     features, mask = data["vgg16_features"], data["mask"]
     assert features.shape == (4, 10, 25088) and features.dtype == torch.float32

@@ -58,7 +58,7 @@ def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None,
     if experiment:
         overrides.insert(0, f"experiment={experiment}")
     if experiment == "study":
-        overrides.append(f"model.encoders.vision.weights_path={vgg16_file}")
+        overrides += [f"model.encoders.vision.weights_path={vgg16_file}", "data.num_workers=0"]
     cfg = compose_run(tmp_path, data_dir, *overrides)
     metrics = run(cfg)
     assert "test_generalization_v1" in metrics and "train_final" in metrics
@@ -75,7 +75,8 @@ def test_tiny_real_training_learns(tmp_path: Path, data_dir: Path) -> None:
     interactions are trained) is described far above chance."""
     cfg = compose_run(tmp_path, data_dir, "data=v1_c1_o4_a2", "scale=tiny", "logger=csv",
                       "data.episodes.train=48", "data.episodes.val=8", "data.episodes.test=8",
-                      "data.batch_size=8", "trainer.max_epochs=25", "callbacks.best_checkpoint=null")
+                      "data.batch_size=8", "data.samples_per_epoch=480", "trainer.max_epochs=15",
+                      "callbacks.best_checkpoint=null")
     metrics = run(cfg)
     logged = (tmp_path / "csv").rglob("metrics.csv")
     import csv

@@ -7,6 +7,8 @@ seed: 0
 root: ${paths.data_dir}
 test_sets: [test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
 batch_size: 32
+# Training episodes per epoch (null: one pass); see conf/scale/small.yaml.
+samples_per_epoch: null
 num_workers: 0
 pin_memory: false
 # Simulator processes for generation (SwiftShader already renders on both cores: ~1.2x).
