@@ -110,3 +110,38 @@ def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_
     with pytest.raises(ConfigError, match=message):
         run(cfg)
     assert not (tmp_path / "data").exists()
+
+
+PLUGINS = Path(__file__).resolve().parents[1] / "experiments" / "plugins"
+
+
+def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_dir: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """The README's example: subclasses outside mmlang, picked by a config _target_."""
+    monkeypatch.syspath_prepend(str(PLUGINS))
+    cfg = compose_run(tmp_path, data_dir, "scale=tiny", "logger=csv", "+trainer.fast_dev_run=true",
+                      "model.core._target_=gru_core.GRUCore", "model.encoders.vision._target_=edge_encoder.EdgeEncoder",
+                      "~model.encoders.vision.channels", "~model.encoders.vision.pool_size")
+    run(cfg)
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["config"]["model"]["core"]["_target_"] == "gru_core.GRUCore"
+    readme = (PLUGINS.parents[1] / "README.md").read_text()
+    code = (PLUGINS / "gru_core.py").read_text().split('"""', 2)[2].strip()
+    assert code in readme  # the README shows the file that this test trains with
+
+
+def test_eval_entry_point_evaluates_a_checkpoint(tmp_path: Path, data_dir: Path) -> None:
+    train_cfg = compose_run(tmp_path / "train", data_dir, "experiment=tiny", "trainer.max_epochs=1")
+    run(train_cfg)
+    ckpt = tmp_path / "train" / "checkpoints" / "last.ckpt"
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        cfg = compose("eval", overrides=["scale=tiny", "logger=csv", f"ckpt_path={ckpt}",
+                                         "data.report_training_sets=false",
+                                         "data.test_sets=[test_generalization_v1]"], return_hydra_config=True)
+    HydraConfig().set_config(cfg)
+    with open_dict(cfg):
+        cfg.paths.output_dir = str(tmp_path / "eval")
+        cfg.paths.data_dir = str(data_dir)
+    metrics = run(cfg)
+    assert "test_generalization_v1" in metrics and "train_final" not in metrics
+    assert (tmp_path / "eval" / "results.json").exists()
