@@ -8,7 +8,7 @@ generation: recorded interactions (physics, IK, rendering) vs a render-only loop
     scene at the same size and shader (the renderer's ceiling).
 workers: dataset generation with 1 and 2 worker processes (scaling ratio).
 training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
-    same model and batches.
+    same model, loader and batches (same seed, no validation).
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
 """
 
@@ -95,8 +95,7 @@ def bench_training(episodes: int, epochs: int = 2) -> dict:
     generate(spec, root, progress=True)
     dataset = EpisodeDataset(load_split(spec, root), ["pixels", "joints", "word", "mask", "interaction", "length"])
     loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
-    batches = list(loader)
-    n_frames = sum(int(b["mask"].sum()) for b in batches) * epochs
+    n_frames = int(dataset.td["mask"].sum()) * epochs
 
     def model() -> FusionLSTM:
         torch.manual_seed(0)
@@ -107,7 +106,7 @@ def bench_training(episodes: int, epochs: int = 2) -> dict:
     trainer = L.Trainer(max_epochs=epochs, accelerator="cpu", logger=False, enable_checkpointing=False,
                         enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
     start = time.perf_counter()
-    trainer.fit(lightning_model, train_dataloaders=batches)
+    trainer.fit(lightning_model, train_dataloaders=loader)
     lightning_fps = n_frames / (time.perf_counter() - start)
 
     plain = model()
@@ -115,7 +114,7 @@ def bench_training(episodes: int, epochs: int = 2) -> dict:
     plain.train()
     start = time.perf_counter()
     for _ in range(epochs):
-        for batch in batches:
+        for batch in loader:
             slot_mask = plain.curriculum.draw(batch.shape[0], plain.device)
             logits = plain(batch, "teacher_forced", slot_mask)
             mask = batch["mask"]
