@@ -29,14 +29,14 @@ class ConfigError(ValueError):
 def build(cfg: DictConfig) -> tuple[StudyDataModule, FusionLSTM, L.Trainer]:
     """Instantiate data, model and trainer; fails fast with a message that names the fix."""
     try:
-        model = instantiate(cfg.model)
+        model = instantiate(cfg.model, _convert_="all")  # plain containers: checkpoints load weights-only
     except Exception as error:  # noqa: BLE001  (Hydra wraps the real cause)
         raise ConfigError(f"cannot build the model from cfg.model: {_root_cause(error)}. Check the "
                           "model/encoders choice and its arguments (python train.py --cfg job shows them).") from error
     if not isinstance(model, FusionLSTM):
         raise ConfigError(f"cfg.model must build a mmlang.models.FusionLSTM (or subclass), got {type(model).__name__}")
     try:
-        datamodule = instantiate(cfg.data, keys=[k for k in model.batch_keys if k not in ("word", "mask", "interaction")])
+        datamodule = instantiate(cfg.data, _convert_="all", keys=[k for k in model.batch_keys if k not in ("word", "mask", "interaction")])
     except Exception as error:  # noqa: BLE001
         raise ConfigError(f"cannot build the data from cfg.data: {_root_cause(error)}") from error
     callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values() if c is not None]

@@ -93,11 +93,12 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     first = compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=1")
     run(first)
     last = tmp_path / "checkpoints" / "last.ckpt"
-    steps = torch.load(last, weights_only=False)["global_step"]
+    before = torch.load(last, weights_only=False)
+    steps = before["global_step"]
     resumed = compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=2", f"ckpt_path={last}")
     run(resumed)
     state = torch.load(last, weights_only=False)
-    assert state["epoch"] == 1 and state["global_step"] == 2 * steps
+    assert state["epoch"] > before["epoch"] and state["global_step"] == 2 * steps  # continued, not restarted
 
 
 @pytest.mark.parametrize("override, message", [

@@ -6,6 +6,8 @@ _target_: mmlang.data.datamodule.StudyDataModule
 seed: 0
 root: ${paths.data_dir}
 test_sets: [test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
+# Also evaluate train and val with the final model (as train_final, val_final), as the study reports.
+report_training_sets: true
 batch_size: 32
 # Training episodes per epoch (null: one pass); see conf/scale/small.yaml.
 samples_per_epoch: null
