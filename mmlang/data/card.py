@@ -43,7 +43,7 @@ def write_card(path: Path, meta: dict[str, Any], td: TensorDict, plan: list[Epis
         f"- episodes: {meta['episodes']}, image {meta['image']['width']}x{meta['image']['height']}, "
         f"seed {spec['seed']}, data format {spec['format']}",
         f"- renderer: {meta['renderer']}",
-        f"- versions: " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items()),
+        "- versions: " + ", ".join(f"{k} {v}" for k, v in meta["versions"].items()),
         f"- episode length (frames): min {meta['episode_length']['min']}, "
         f"mean {meta['episode_length']['mean']:.1f}, max {meta['episode_length']['max']}",
         "",

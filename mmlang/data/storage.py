@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import shutil
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,6 +153,3 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
         assert_no_held_out(spec.condition, td["interaction"].tolist())
     return td
 
-
-def remove(path: Path) -> None:
-    shutil.rmtree(path, ignore_errors=True)
