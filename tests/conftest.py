@@ -4,6 +4,7 @@ picture in a process compiles SwiftShader's shaders, about 12 s, so envs are reu
 from __future__ import annotations
 
 import pytest
+import torch
 
 from mmlang.envs import ScriptedController, TabletopEnv
 from mmlang.sim.tabletop import CameraConfig, WorldConfig
@@ -19,3 +20,9 @@ def env() -> TabletopEnv:
 @pytest.fixture(scope="session")
 def controller() -> ScriptedController:
     return ScriptedController(SMALL_WORLD)
+
+
+@pytest.fixture(autouse=True)
+def seeded() -> None:
+    """Every test starts from the same torch random state, whatever ran before it."""
+    torch.manual_seed(0)

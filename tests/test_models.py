@@ -290,7 +290,9 @@ def test_free_running_never_reads_the_target_words() -> None:
     assert torch.equal(model.predict_sentences(changed), pred)
     without = {k: v for k, v in batch.items() if k != "word"}
     assert torch.equal(model.predict_sentences(without), pred)
-    assert not torch.equal(model.predict_sentences(changed, "teacher_forced"), model.predict_sentences(batch, "teacher_forced"))
+    # teacher forcing does read the words: its logits move with them (argmax of an untrained
+    # model may not, so the logits are compared)
+    assert not torch.allclose(model(changed, "teacher_forced"), model(batch, "teacher_forced"))
 
 
 def test_free_running_feeds_back_its_own_predictions() -> None:
