@@ -19,7 +19,7 @@ import numpy as np
 
 from mmlang.sim import sapien
 from mmlang.sim.objects import COLOURS, build_object_actor, object_names
-from mmlang.sim.tabletop import CameraConfig, Placement, Tabletop, WorldConfig
+from mmlang.sim.tabletop import CameraConfig, Placement, Tabletop, WorldConfig, camera_pose
 
 SHOWCASE_COLOURS = {
     "apple": "red",
@@ -32,18 +32,6 @@ SHOWCASE_COLOURS = {
     "star": "yellow",
     "ring": "red",
 }
-
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> sapien.Pose:
-    """Camera pose at ``eye`` looking at ``target`` (SAPIEN camera: x forward, y left, z up)."""
-    forward = (target - eye) / np.linalg.norm(target - eye)
-    left = np.cross([0.0, 0.0, 1.0], forward)
-    left /= np.linalg.norm(left)
-    up = np.cross(forward, left)
-    matrix = np.eye(4)
-    matrix[:3, :3] = np.column_stack([forward, left, up])
-    matrix[:3, 3] = eye
-    return sapien.Pose(matrix)
 
 
 def make_scene() -> sapien.Scene:
@@ -101,7 +89,7 @@ def main() -> None:
     sapien.render.set_camera_shader_dir(args.shader)
     scene = make_scene()
     camera = scene.add_camera("close", 240, 180, math.radians(40), 0.01, 10.0)
-    camera.entity.set_pose(look_at(np.array([-0.19, -0.06, 0.16]), np.array([0.0, 0.0, 0.025])))
+    camera.entity.set_pose(camera_pose(np.array([-0.19, -0.06, 0.16]), np.array([0.0, 0.0, 0.025])))
 
     tiles = [(f"{c} {n}", close_up(scene, camera, n, c)) for n, c in SHOWCASE_COLOURS.items()]
     tiles += [(f"{c} football", close_up(scene, camera, "football", c)) for c in COLOURS]

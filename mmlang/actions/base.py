@@ -56,7 +56,6 @@ class Outcome:
     """The object's state as the action judges it."""
 
     position: np.ndarray
-    upright_cos: float  # cosine between the object's z axis and the table normal
     fingers_touching: int
     speed: float
     on_table: bool

@@ -21,7 +21,6 @@ from mmlang.actions import Outcome, action_for
 from mmlang.actions.grasp import PickUp
 from mmlang.envs.scripted import joint_trajectory, target_from_state
 from mmlang.language import NA, VOCABULARY, WORD_ID, sentence_ids, speech_schedule
-from mmlang.sim import RENDERER
 from mmlang.sim.objects import COLOURS, object_names
 from mmlang.sim.robot import ARM_JOINTS, FINGER_MIN_GAP, FINGER_TRAVEL, ArmKinematics, IKError, top_down_tcp
 from mmlang.sim.tabletop import Tabletop, WorldConfig, sample_placements
@@ -65,7 +64,6 @@ class TabletopEnv(EnvBase):
             raise ValueError("interactions is empty; give at least one (action, colour, object) triple")
         self.distractor = distractor
         self.max_frames = max_frames
-        self.renderer = RENDERER
         self.tabletop: Tabletop | None = None  # rebuilt by every reset
         self.kinematics = ArmKinematics()
         self.home_q = self.kinematics.solve(top_down_tcp(self.world.home_tool, np.pi / 2),
@@ -165,12 +163,10 @@ class TabletopEnv(EnvBase):
 
     def _outcome(self) -> Outcome:
         pose = self.tabletop.object_poses()[0]
-        w, x, y, _ = pose[3:7]
-        upright = 1 - 2 * (x * x + y * y)
         cfg = self.world
         on_table = (pose[2] > -0.02 and abs(pose[0] - cfg.table_centre_x) < cfg.table_half_size[0]
                     and abs(pose[1]) < cfg.table_half_size[1])
-        return Outcome(position=pose[:3], upright_cos=float(upright), fingers_touching=self.tabletop.gripper_contacts(0),
+        return Outcome(position=pose[:3], fingers_touching=self.tabletop.gripper_contacts(0),
                        speed=self.tabletop.object_speed(0), on_table=bool(on_table))
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -1,7 +1,7 @@
 """The tabletop world: table, arm, camera and the objects of one interaction.
 
-One ``Tabletop`` is built per process and reused for every episode (scene construction and
-shader compilation are the slow parts); objects are swapped in and out per episode.
+A ``Tabletop`` is cheap to build (about 3 ms once SwiftShader has compiled its shaders, which
+happens once per process), so the environment builds a fresh one per episode.
 Physics runs at ``physics_hz``; one call to ``advance`` is one camera frame at ``fps``.
 """
 
@@ -24,13 +24,18 @@ WALL_COLOUR = (0.62, 0.66, 0.72, 1.0)
 
 @dataclass(frozen=True)
 class CameraConfig:
-    """The study's camera: in front of the table, facing the arm, tilted slightly down."""
+    """The study's camera: in front of the table, facing the arm, tilted slightly down.
+
+    Framed on the play area: everything a push can reach (y = +-0.27 m) and a lifted object
+    stay in view while a 5 cm object spans 8 px even at 128x72 (a wider 48 deg view gave 5.6
+    px, too few for the small-scale runs to tell the objects apart).
+    """
 
     width: int = 398
     height: int = 224
-    fovy_deg: float = 48.0
+    fovy_deg: float = 32.0
     position: tuple[float, float, float] = (0.86, 0.0, 0.46)
-    look_at: tuple[float, float, float] = (0.14, 0.0, 0.15)
+    look_at: tuple[float, float, float] = (0.23, 0.0, 0.10)
     shader: str = "minimal"
 
 
@@ -101,7 +106,7 @@ def sample_placements(rng: np.random.Generator, world: WorldConfig,
     return [p for p, _ in placed]
 
 
-def _look_at(position: np.ndarray, target: np.ndarray) -> sapien.Pose:
+def camera_pose(position: np.ndarray, target: np.ndarray) -> sapien.Pose:
     """Camera pose (x forward, y left, z up) at ``position`` looking at ``target``."""
     forward = target - position
     forward /= np.linalg.norm(forward)
@@ -129,7 +134,7 @@ class Tabletop:
         self._opening = 0.0
         cam = config.camera
         self.camera = self.scene.add_camera("front", cam.width, cam.height, math.radians(cam.fovy_deg), 0.05, 5.0)
-        self.camera.entity.set_pose(_look_at(np.array(cam.position, float), np.array(cam.look_at, float)))
+        self.camera.entity.set_pose(camera_pose(np.array(cam.position, float), np.array(cam.look_at, float)))
         self.objects: list[sapien.Entity] = []
 
     def _build_room(self) -> None:
