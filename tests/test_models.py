@@ -30,6 +30,7 @@ from mmlang.models.encoders import (
     WeightsUnavailableError,
     cache_complete,
 )
+from mmlang.models.encoders.vision import random_shift
 
 CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 ACTIONS = (WORD_ID["pushed left"], WORD_ID["pushed right"])
@@ -124,6 +125,29 @@ def test_conv_encoder_shapes(size: tuple[int, int]) -> None:
     encoder = ConvEncoder()
     assert encoder.in_keys == ("pixels",) and encoder.out_features == 32
     assert encoder(torch.zeros(2, 3, *size, 3, dtype=torch.uint8)).shape == (2, 3, 32)
+
+
+def test_random_shift_moves_whole_episodes_within_bounds() -> None:
+    """Each episode moves by one offset of at most max_shift pixels; nothing else changes."""
+    frames = torch.zeros(4, 3, 1, 20, 20)
+    frames[:, :, :, 10, 10] = 1.0  # one bright pixel, in every frame
+    for _ in range(5):
+        shifted = random_shift(frames, 3)
+        for episode in shifted:
+            spots = [tuple(torch.nonzero(frame[0]).squeeze(0).tolist()) for frame in episode]
+            assert len(set(spots)) == 1  # same offset for every frame of the episode
+            assert all(abs(v - 10) <= 3 for v in spots[0])
+    with pytest.raises(ValueError, match="max_shift"):
+        ConvEncoder(max_shift=-1)
+
+
+def test_conv_encoder_shifts_only_in_training() -> None:
+    encoder = ConvEncoder(max_shift=4, dropout=0.0)
+    pixels = torch.randint(0, 256, (2, 3, 24, 24, 3), dtype=torch.uint8)
+    encoder.eval()
+    assert torch.equal(encoder(pixels), encoder(pixels))
+    encoder.train()
+    assert not torch.allclose(encoder(pixels), encoder(pixels))
 
 
 def test_joint_encoder_maps_joint_ranges_to_unit_interval() -> None:

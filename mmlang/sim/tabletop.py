@@ -1,12 +1,14 @@
 """The tabletop world: table, arm, camera and the objects of one interaction.
 
 A ``Tabletop`` is cheap to build (about 3 ms once SwiftShader has compiled its shaders, which
-happens once per process), so the environment builds a fresh one per episode.
+happens once per process, see ``keep_render_device``), so the environment builds a fresh one
+per episode.
 Physics runs at ``physics_hz``; one call to ``advance`` is one camera frame at ``fps``.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -20,6 +22,14 @@ from mmlang.sim.robot import FINGER_MIN_GAP, N_ARM_JOINTS, build_arm, finger_tar
 TABLE_COLOUR = (0.42, 0.42, 0.44, 1.0)
 FLOOR_COLOUR = (0.25, 0.25, 0.27, 1.0)
 WALL_COLOUR = (0.62, 0.66, 0.72, 1.0)
+
+
+@functools.cache
+def keep_render_device() -> sapien.render.RenderSystem:
+    """A render system held for the life of the process. SAPIEN drops its Vulkan device, and
+    with it the compiled shaders, when the last render system goes; without this every new
+    environment (one per generated split) paid the ~12 s SwiftShader compile again."""
+    return sapien.render.RenderSystem()
 
 
 @dataclass(frozen=True)
@@ -122,6 +132,7 @@ class Tabletop:
 
     def __init__(self, config: WorldConfig = WorldConfig()) -> None:
         self.config = config
+        keep_render_device()
         sapien.render.set_camera_shader_dir(config.camera.shader)
         self.scene = sapien.Scene()
         self.scene.set_timestep(1.0 / config.physics_hz)
