@@ -121,11 +121,12 @@ def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_d
     """The README's example: subclasses outside mmlang, picked by a config _target_."""
     monkeypatch.syspath_prepend(str(PLUGINS))
     cfg = compose_run(tmp_path, data_dir, "scale=tiny", "logger=csv", "+trainer.fast_dev_run=true",
-                      "model.core._target_=gru_core.GRUCore", "model.encoders.vision._target_=edge_encoder.EdgeEncoder",
-                      "~model.encoders.vision.channels", "~model.encoders.vision.pool_size")
+                      "model.core._target_=gru_core.GRUCore",
+                      f"hydra.searchpath=[file://{PLUGINS}/conf]", "model/encoders/vision=edge")
     run(cfg)
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["config"]["model"]["core"]["_target_"] == "gru_core.GRUCore"
+    assert results["config"]["model"]["encoders"]["vision"]["_target_"] == "edge_encoder.EdgeEncoder"
     readme = (PLUGINS.parents[1] / "README.md").read_text()
     code = (PLUGINS / "gru_core.py").read_text().split('"""', 2)[2].strip()
     assert code in readme  # the README shows the file that this test trains with

@@ -1,6 +1,10 @@
 """A researcher's own vision encoder, outside mmlang: image gradients into a small CNN.
 
-    PYTHONPATH=experiments/plugins python train.py model.encoders.vision._target_=edge_encoder.EdgeEncoder
+    PYTHONPATH=experiments/plugins python train.py \
+        hydra.searchpath=[file://experiments/plugins/conf] model/encoders/vision=edge
+
+(its config, ``experiments/plugins/conf/model/encoders/vision/edge.yaml``, replaces the conv
+encoder's whole entry, so none of the conv encoder's arguments are left over)
 """
 
 import torch
