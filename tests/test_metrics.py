@@ -1,14 +1,18 @@
-"""The decoding rules and accuracies of produced language, pinned on hand-made sequences."""
+"""The decoding rules and accuracies of produced language, pinned on hand-made sequences,
+and their mean and spread over repeated runs."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import pytest
 import torch
 
 from mmlang.language import NA, WORD_ID
 from mmlang.metrics import PAD, LanguageMetrics, decode_sentences, decode_words, frame_accuracy, sentence_match, slot_match
+from mmlang.metrics.repeats import load_runs, markdown_table, plot_summary, summarize
 
 PUSHED_LEFT, YELLOW, BANANA = WORD_ID["pushed left"], WORD_ID["yellow"], WORD_ID["banana"]
 RED = WORD_ID["red"]
@@ -123,3 +127,39 @@ def test_metric_accumulates_over_batches_per_interaction() -> None:
     whole.reset()
     with pytest.warns(UserWarning, match="before the ``update``"):
         assert math.isnan(whole.compute()["sentence_acc"])
+
+
+# --------------------------------------------------------------------------- repeated runs
+
+
+def write_run(directory: Path, seed: int, gen_acc: float, **config: object) -> Path:
+    """A run folder with a results.json laid out as the study report writes it."""
+    out = directory / f"run{seed}"
+    out.mkdir()
+    payload = {
+        "metrics": {"test_generalization_v1": {"free_running": {"sentence_acc": gen_acc, "frame_acc": 0.9}}},
+        "config": {"seed": seed, "paths": {"output_dir": str(out)},
+                   "callbacks": {"best_checkpoint": {"dirpath": f"{out}/checkpoints"}},
+                   "model": {"hidden_size": 256}, **config},
+    }
+    (out / "results.json").write_text(json.dumps(payload))
+    return out
+
+
+def test_repeats_give_mean_and_sample_std(tmp_path: Path) -> None:
+    runs = [write_run(tmp_path, seed, acc) for seed, acc in [(0, 0.2), (1, 0.3), (2, 0.4)]]
+    spread = summarize(load_runs(runs))["test_generalization_v1"]["free_running"]
+    assert spread.n == 3 and math.isclose(spread.mean, 0.3) and math.isclose(spread.std, 0.1)
+    assert "| free_running | 30.0 ± 10.0 |" in markdown_table(summarize(load_runs(runs)))
+    assert plot_summary(summarize(load_runs(runs)), tmp_path / "summary.png").stat().st_size > 0
+    single = summarize(load_runs(runs[:1]))["test_generalization_v1"]["free_running"]
+    assert math.isnan(single.std) and single.percent() == "20.0"
+
+
+def test_runs_of_other_experiments_are_refused(tmp_path: Path) -> None:
+    a = write_run(tmp_path, 0, 0.2)
+    b = write_run(tmp_path, 1, 0.3, model={"hidden_size": 128})
+    with pytest.raises(ValueError, match=r"model\.hidden_size"):
+        summarize(load_runs([a, b]))
+    with pytest.raises(FileNotFoundError, match="results.json"):
+        load_runs([tmp_path / "missing"])

@@ -14,6 +14,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 from torch import nn
 
+from mmlang.metrics.repeats import load_runs, summarize
 from mmlang.training import ConfigError, run
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
@@ -68,6 +69,18 @@ def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None,
     if experiment == "ablation_no_joints":
         assert "joints" not in results["config"]["model"]["encoders"] or \
             results["config"]["model"]["encoders"]["joints"] is None
+
+
+def test_repeats_of_a_real_run_are_summarized(tmp_path: Path, data_dir: Path) -> None:
+    """Two seeds of one experiment, as train.py writes them, are repeats; their mean is the
+    mean of their results."""
+    outs = [tmp_path / f"seed{seed}" for seed in (0, 1)]
+    for seed, out in enumerate(outs):
+        run(compose_run(out, data_dir, "scale=tiny", "logger=csv", "+trainer.fast_dev_run=true", f"seed={seed}"))
+    runs = load_runs(outs)
+    spread = summarize(runs)["test_generalization_v1"]["free_running"]
+    accs = [r["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] for r in runs]
+    assert spread.n == 2 and spread.mean == pytest.approx(sum(accs) / 2)
 
 
 def test_tiny_real_training_learns(tmp_path: Path, data_dir: Path) -> None:

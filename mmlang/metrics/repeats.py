@@ -1,0 +1,123 @@
+"""Metrics over repeated runs: mean and standard deviation per set and language mode, as the
+study reports each condition (three runs, mean and std). Runs are read from their
+``results.json``; only runs of the same experiment (configs equal but for the seed and where
+they write) are summarised together."""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+#: Config keys (dotted; a key covers everything below it) that may differ between repeats.
+REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root")
+
+
+@dataclass(frozen=True)
+class Spread:
+    """One metric over ``n`` runs."""
+
+    mean: float
+    std: float  # sample standard deviation; nan for a single run
+    n: int
+
+    def percent(self) -> str:
+        if math.isnan(self.std):
+            return f"{100 * self.mean:.1f}"
+        return f"{100 * self.mean:.1f} ± {100 * self.std:.1f}"
+
+
+def load_runs(paths: list[str | Path]) -> list[dict[str, Any]]:
+    """The ``results.json`` of each run directory (or the file itself)."""
+    if not paths:
+        raise ValueError("no runs given: pass run directories such as outputs/default/<time>/")
+    runs = []
+    for path in map(Path, paths):
+        file = path / "results.json" if path.is_dir() else path
+        if not file.is_file():
+            raise FileNotFoundError(f"{file} does not exist: pass run directories that hold a results.json "
+                                    "(written when a run finishes its evaluation)")
+        runs.append(json.loads(file.read_text()))
+    return runs
+
+
+def _differences(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """``(dotted key, value in a, value in b)`` wherever two nested configs differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = sorted(set(a) | set(b))
+        return [d for k in keys for d in _differences(a.get(k), b.get(k), f"{prefix}{k}.")]
+    return [] if a == b else [(prefix.rstrip("."), a, b)]
+
+
+def check_repeats(runs: list[dict[str, Any]]) -> None:
+    """Refuse runs that are not repeats of one experiment, naming the config keys that differ.
+    Besides ``REPEAT_KEYS``, values inside each run's own output directory may differ."""
+    def own_path(value: Any, run: dict[str, Any]) -> bool:
+        out = run["config"].get("paths", {}).get("output_dir")
+        return isinstance(value, str) and bool(out) and value.startswith(out)
+
+    def allowed(key: str, a: Any, b: Any, run: dict[str, Any]) -> bool:
+        if any(key == k or key.startswith(k + ".") for k in REPEAT_KEYS):
+            return True
+        return own_path(a, runs[0]) and own_path(b, run)
+
+    for i, run in enumerate(runs[1:], start=1):
+        differ = [k for k, a, b in _differences(runs[0]["config"], run["config"]) if not allowed(k, a, b, run)]
+        if differ:
+            raise ValueError(f"run {i} is not a repeat of run 0: its config differs in {differ[:5]}; "
+                             f"only {list(REPEAT_KEYS)} and paths inside each run's output directory "
+                             "may differ between repeats")
+
+
+def summarize(runs: list[dict[str, Any]], metric: str = "sentence_acc") -> dict[str, dict[str, Spread]]:
+    """``{set: {mode: Spread}}`` of ``metric`` over the runs (sets and modes all runs have)."""
+    check_repeats(runs)
+    sets = [s for s in runs[0]["metrics"] if all(s in r["metrics"] for r in runs)]
+    out: dict[str, dict[str, Spread]] = {}
+    for s in sets:
+        modes = [m for m in runs[0]["metrics"][s] if all(m in r["metrics"][s] for r in runs)]
+        for m in modes:
+            values = [r["metrics"][s][m][metric] for r in runs]
+            std = statistics.stdev(values) if len(values) > 1 else math.nan
+            out.setdefault(s, {})[m] = Spread(statistics.fmean(values), std, len(values))
+    return out
+
+
+def markdown_table(summary: dict[str, dict[str, Spread]]) -> str:
+    """One row per language mode, one column per set, cells ``mean ± std`` in percent."""
+    sets = list(summary)
+    modes = list(dict.fromkeys(m for s in sets for m in summary[s]))
+    lines = ["| mode | " + " | ".join(sets) + " |", "|---|" + "---|" * len(sets)]
+    for m in modes:
+        cells = [summary[s][m].percent() if m in summary[s] else "" for s in sets]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def plot_summary(summary: dict[str, dict[str, Spread]], path: str | Path, metric: str = "sentence_acc") -> Path:
+    """Bar chart of the means with the standard deviation as error bars, one bar per set and mode."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cells = [(f"{s}\n{m}", v) for s, modes in summary.items() for m, v in modes.items()]
+    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(cells)), 4))
+    means = [v.mean for _, v in cells]
+    errors = [0 if math.isnan(v.std) else v.std for _, v in cells]
+    ax.bar(range(len(cells)), means, yerr=errors, capsize=4, color="steelblue")
+    for i, (_, v) in enumerate(cells):
+        ax.text(i, v.mean + (errors[i] or 0) + 0.02, v.percent(), ha="center", fontsize=7)
+    ax.set_xticks(range(len(cells)), [label for label, _ in cells], fontsize=7)
+    ax.set_ylim(0, 1.15)
+    n = cells[0][1].n if cells else 0
+    ax.set_ylabel(f"{metric} (mean ± std over {n} runs)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
