@@ -1,4 +1,5 @@
-"""Pictures of episodes: GIFs and contact sheets with the teacher's word under each frame."""
+"""Pictures of episodes (GIFs and contact sheets with the teacher's word under each frame) and
+of results (labelled accuracy bars)."""
 
 from __future__ import annotations
 
@@ -56,5 +57,25 @@ def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], pat
             axes[r, 0].text(0, 1.0 + 22 / (h / 80 * 72 + 1), title, transform=axes[r, 0].transAxes, fontsize=9,
                             weight="bold", va="bottom")
     fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def accuracy_bars(path: str | Path, labels: Sequence[str], values: Sequence[float], texts: Sequence[str],
+                  ylabel: str, errors: Sequence[float] | None = None) -> Path:
+    """A bar per label (accuracies in 0..1, nan drawn as 0), its text above it, optional error bars."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    heights = [0.0 if np.isnan(v) else v for v in values]
+    tops = [h + (e if errors else 0.0) for h, e in zip(heights, errors or [0.0] * len(heights))]
+    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels)), 4))
+    ax.bar(range(len(labels)), heights, yerr=errors, capsize=4 if errors else 0, color="steelblue")
+    for i, (top, text) in enumerate(zip(tops, texts)):
+        ax.text(i, top + 0.02, text, ha="center", fontsize=7 if errors else 8)
+    ax.set_xticks(range(len(labels)), labels, fontsize=7)
+    ax.set_ylim(0, 1.15 if errors else 1.1)
+    ax.set_ylabel(ylabel)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

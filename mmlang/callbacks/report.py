@@ -19,6 +19,7 @@ from lightning.pytorch.loggers import WandbLogger  # noqa: E402
 
 from mmlang.language import VOCABULARY  # noqa: E402
 from mmlang.metrics import decode_sentences, sentence_text  # noqa: E402
+from mmlang.visualize import accuracy_bars  # noqa: E402
 
 RESULTS_FILE = "results.json"
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
@@ -105,21 +106,10 @@ class StudyReport(L.Callback):
         return path
 
     def _summary_png(self) -> Path:
-        path = self.output_dir / "figures" / "sentence_accuracy.png"
-        path.parent.mkdir(parents=True, exist_ok=True)
         labels = [f"{s}\n{m}" for s, modes in self.metrics.items() for m in modes]
         values = [vals.get("sentence_acc", math.nan) for modes in self.metrics.values() for vals in modes.values()]
-        fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels)), 4))
-        ax.bar(range(len(values)), [0 if math.isnan(v) else v for v in values], color="steelblue")
-        for i, v in enumerate(values):
-            ax.text(i, (0 if math.isnan(v) else v) + 0.02, _pct(v), ha="center", fontsize=8)
-        ax.set_xticks(range(len(labels)), labels, fontsize=7)
-        ax.set_ylim(0, 1.1)
-        ax.set_ylabel("sentence-wise accuracy")
-        fig.tight_layout()
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        return path
+        return accuracy_bars(self.output_dir / "figures" / "sentence_accuracy.png", labels, values,
+                             [_pct(v) for v in values], "sentence-wise accuracy")
 
 
 def _plain(value: torch.Tensor) -> Any:

@@ -12,10 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from mmlang.visualize import accuracy_bars
 
 #: Config keys (dotted; a key covers everything below it) that may differ between repeats.
 REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root")
@@ -104,20 +101,8 @@ def markdown_table(summary: dict[str, dict[str, Spread]]) -> str:
 
 def plot_summary(summary: dict[str, dict[str, Spread]], path: str | Path, metric: str = "sentence_acc") -> Path:
     """Bar chart of the means with the standard deviation as error bars, one bar per set and mode."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     cells = [(f"{s}\n{m}", v) for s, modes in summary.items() for m, v in modes.items()]
-    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(cells)), 4))
-    means = [v.mean for _, v in cells]
     errors = [0 if math.isnan(v.std) else v.std for _, v in cells]
-    ax.bar(range(len(cells)), means, yerr=errors, capsize=4, color="steelblue")
-    for i, (_, v) in enumerate(cells):
-        ax.text(i, v.mean + (errors[i] or 0) + 0.02, v.percent(), ha="center", fontsize=7)
-    ax.set_xticks(range(len(cells)), [label for label, _ in cells], fontsize=7)
-    ax.set_ylim(0, 1.15)
     n = cells[0][1].n if cells else 0
-    ax.set_ylabel(f"{metric} (mean ± std over {n} runs)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return accuracy_bars(path, [label for label, _ in cells], [v.mean for _, v in cells],
+                         [v.percent() for _, v in cells], f"{metric} (mean ± std over {n} runs)", errors)
