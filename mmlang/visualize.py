@@ -1,9 +1,10 @@
 """Pictures of episodes (GIFs and contact sheets with the teacher's word under each frame) and
-of results (labelled accuracy bars)."""
+of results (labelled accuracy bars, side by side per series, and accuracy heatmaps)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -17,12 +18,12 @@ from PIL import Image, ImageDraw  # noqa: E402
 from mmlang.language import VOCABULARY  # noqa: E402
 
 
-def captioned(frame: np.ndarray, caption: str, band: int = 14) -> np.ndarray:
+def captioned(frame: np.ndarray, caption: str, band: int = 14, colour: tuple[int, int, int] = (255, 255, 255)) -> np.ndarray:
     """The frame with a black band underneath carrying ``caption``."""
     h, w, _ = frame.shape
     canvas = Image.new("RGB", (w, h + band), (0, 0, 0))
     canvas.paste(Image.fromarray(frame), (0, 0))
-    ImageDraw.Draw(canvas).text((3, h + 1), caption, fill=(255, 255, 255))
+    ImageDraw.Draw(canvas).text((3, h + 1), caption, fill=colour)
     return np.asarray(canvas)
 
 
@@ -35,46 +36,106 @@ def write_gif(frames: np.ndarray, words: Sequence[int], path: str | Path, fps: f
     return path
 
 
+WORD_COLOUR = (255, 90, 90)  # frames where the teacher speaks stand out from the n/a ones
+
+
 def contact_sheet(episodes: Sequence[tuple[str, np.ndarray, Sequence[int]]], path: str | Path,
-                  columns: int = 10) -> Path:
-    """A PNG grid: one block of rows per episode (title above), every frame with its word."""
+                  columns: int = 10, min_width: int = 160) -> Path:
+    """A PNG grid: one block of rows per episode (title above), every frame with its word.
+
+    Frames narrower than ``min_width`` are enlarged by a whole factor (nearest neighbour), so
+    small-scale data stays legible. Drawn with PIL: a sheet takes milliseconds, not seconds.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    rows = [(title, frames[i:i + columns], words[i:i + columns], i)
-            for title, frames, words in episodes for i in range(0, len(frames), columns)]
     h, w = episodes[0][1].shape[1:3]
-    fig, axes = plt.subplots(len(rows), columns, figsize=(max(8.0, columns * w / 80), len(rows) * (h / 80 + 0.6)),
-                             squeeze=False, layout="constrained")
-    for r, (title, frames, words, start) in enumerate(rows):
-        for c in range(columns):
-            ax = axes[r, c]
-            ax.axis("off")
-            if c < len(frames):
-                ax.imshow(frames[c])
-                ax.set_title(f"{start + c}: {VOCABULARY[words[c]]}", fontsize=7,
-                             color="black" if words[c] == 0 else "crimson")
-        if start == 0:
-            axes[r, 0].text(0, 1.0 + 22 / (h / 80 * 72 + 1), title, transform=axes[r, 0].transAxes, fontsize=9,
-                            weight="bold", va="bottom")
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    scale = max(1, -(-min_width // w))
+    gap, title_band = 2, 16
+    blank = np.zeros((h * scale + 14, w * scale, 3), np.uint8)
+    blocks = []
+    for title, frames, words in episodes:
+        tiles = [captioned(np.asarray(f).repeat(scale, 0).repeat(scale, 1), f"{i}: {VOCABULARY[word]}",
+                           colour=(255, 255, 255) if word == 0 else WORD_COLOUR)
+                 for i, (f, word) in enumerate(zip(frames, words))]
+        tiles += [blank] * (-len(tiles) % columns)
+        rows = [np.concatenate([np.pad(t, ((0, gap), (0, gap), (0, 0))) for t in tiles[i:i + columns]], axis=1)
+                for i in range(0, len(tiles), columns)]
+        header = Image.new("RGB", (rows[0].shape[1], title_band), (0, 0, 0))
+        ImageDraw.Draw(header).text((3, 2), title, fill=(255, 255, 255))
+        blocks += [np.asarray(header), *rows]
+    iio.imwrite(path, np.concatenate(blocks, axis=0))
     return path
+
+
+@dataclass(frozen=True)
+class BarSeries:
+    """One series of a bar chart: accuracies in 0..1 (nan: no bar), the text above each bar,
+    optional error bars."""
+
+    values: Sequence[float]
+    texts: Sequence[str]
+    errors: Sequence[float] | None = None
+
+
+#: Bar colours of successive series.
+SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey")
 
 
 def accuracy_bars(path: str | Path, labels: Sequence[str], values: Sequence[float], texts: Sequence[str],
                   ylabel: str, errors: Sequence[float] | None = None) -> Path:
     """A bar per label (accuracies in 0..1, nan drawn as 0), its text above it, optional error bars."""
+    return grouped_accuracy_bars(path, labels, {"": BarSeries(values, texts, errors)}, ylabel)
+
+
+def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mapping[str, BarSeries],
+                          ylabel: str) -> Path:
+    """Side-by-side bars per label, one per series (a legend names them unless there is one
+    unnamed series); a nan value draws no bar, so its text (e.g. "missing") says why."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    heights = [0.0 if np.isnan(v) else v for v in values]
-    tops = [h + (e if errors else 0.0) for h, e in zip(heights, errors or [0.0] * len(heights))]
-    fig, ax = plt.subplots(figsize=(max(6, 1.3 * len(labels)), 4))
-    ax.bar(range(len(labels)), heights, yerr=errors, capsize=4 if errors else 0, color="steelblue")
-    for i, (top, text) in enumerate(zip(tops, texts)):
-        ax.text(i, top + 0.02, text, ha="center", fontsize=7 if errors else 8)
+    width = 0.8 / len(series)
+    with_errors = any(s.errors for s in series.values())
+    vertical = len(series) > 1  # texts of narrow side-by-side bars would overlap
+    fig, ax = plt.subplots(figsize=(max(6, (1.3 if len(series) == 1 else 0.75) * len(labels)), 4))
+    for k, ((name, s), colour) in enumerate(zip(series.items(), SERIES_COLOURS)):
+        x = np.arange(len(labels)) + (k - (len(series) - 1) / 2) * width
+        heights = [0.0 if np.isnan(v) else v for v in s.values]
+        errors = s.errors or [0.0] * len(heights)
+        ax.bar(x, heights, width, yerr=s.errors, capsize=4 if s.errors else 0, color=colour, label=name or None)
+        for xi, h, e, text in zip(x, heights, errors, s.texts):
+            ax.text(xi, h + e + 0.02, text, ha="center", va="bottom", rotation=90 if vertical else 0,
+                    fontsize=7 if with_errors or vertical else 8)
     ax.set_xticks(range(len(labels)), labels, fontsize=7)
-    ax.set_ylim(0, 1.15 if errors else 1.1)
+    ax.set_ylim(0, 1.4 if vertical else 1.15 if with_errors else 1.1)
+    ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel(ylabel)
+    if any(series):
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def accuracy_heatmap(path: str | Path, rows: Sequence[str], columns: Sequence[str],
+                     values: Sequence[Sequence[float]], texts: Sequence[Sequence[str]], title: str) -> Path:
+    """Accuracies in 0..1 as a rows x columns grid, each cell's text written in it; nan cells
+    are grey (their text says why)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    grid = np.ma.masked_invalid(np.asarray(values, dtype=float))
+    missing = np.ma.getmaskarray(grid)
+    cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
+    fig, ax = plt.subplots(figsize=(3 + 1.8 * len(columns), 1.2 + 0.3 * len(rows)))
+    image = ax.imshow(grid, cmap=cmap, vmin=0, vmax=1, aspect="auto")
+    for r, row in enumerate(texts):
+        for c, text in enumerate(row):
+            bright = missing[r, c] or grid[r, c] > 0.6
+            ax.text(c, r, text, ha="center", va="center", fontsize=7, color="black" if bright else "white")
+    ax.set_xticks(range(len(columns)), columns, fontsize=8)
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
+    ax.set_title(title, fontsize=9)
+    fig.colorbar(image, ax=ax, fraction=0.03)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

@@ -3,10 +3,15 @@
     python tools/benchmark.py generation --size 398x224 --episodes 6
     python tools/benchmark.py workers --size 128x72 --episodes 24
     python tools/benchmark.py training --episodes 64
+    python tools/benchmark.py profile --size 128x72 --episodes 40
 
 generation: recorded interactions (physics, IK, rendering) vs a render-only loop of the same
     scene at the same size and shader (the renderer's ceiling).
-workers: dataset generation with 1 and 2 worker processes (scaling ratio).
+workers: dataset generation with 1 and 2 worker processes (scaling ratio), recorded frames/s
+    against the render-only ceiling of the same scene and size.
+profile: where a recorded frame's time goes (cProfile over generating a split with one worker):
+    physics substeps, IK solves, drive updates, rendering, readback, scene building, writing
+    to the memory-mapped split, and the Python overhead that is left.
 training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
     same model, loader and batches (same seed, no validation).
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
@@ -20,7 +25,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import torch
+
+if TYPE_CHECKING:
+    from mmlang.sim.tabletop import WorldConfig
 
 RESULTS = Path("outputs/benchmarks.jsonl")
 
@@ -46,34 +56,105 @@ def bench_generation(size: tuple[int, int], episodes: int) -> dict:
         frames += rec.frames.shape[0]
         attempts += rec.attempts
     seconds = time.perf_counter() - start
-    tabletop = env.tabletop
-    n_render = max(60, frames)
-    start = time.perf_counter()
-    for _ in range(n_render):
-        tabletop.render()
-    render_fps = n_render / (time.perf_counter() - start)
+    render_fps = render_only_fps(world, max(60, frames))
     fps = frames / seconds
     return {"benchmark": "generation", "size": f"{size[0]}x{size[1]}", "shader": world.camera.shader,
             "episodes": episodes, "attempts": attempts, "frames_per_s": fps, "interactions_per_s": episodes / seconds,
             "render_only_fps": render_fps, "ratio_to_ceiling": fps / render_fps}
 
 
+def render_only_fps(world: WorldConfig, frames: int = 200) -> float:
+    """The renderer's ceiling: one scene with an object, rendered in a loop (all its threads)."""
+    from mmlang.sim.tabletop import Placement, Tabletop
+
+    tabletop = Tabletop(world)
+    tabletop.set_objects([Placement("banana", "yellow", 0.26, 0.0, 0.3)])
+    tabletop.render()  # shader compilation
+    start = time.perf_counter()
+    for _ in range(frames):
+        tabletop.render()
+    return frames / (time.perf_counter() - start)
+
+
 def bench_workers(size: tuple[int, int], episodes: int) -> dict:
+    from mmlang.data.conditions import TRAIN, Condition
+    from mmlang.data.generate import generate
+    from mmlang.data.storage import SplitSpec, open_split, world_from_config
+
+    condition = Condition(name="bench", actions=["pushed left", "pushed right", "picked up", "put down"],
+                          visible_objects=1, colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
+    spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(*size))
+    result = {"benchmark": "workers", "size": f"{size[0]}x{size[1]}", "episodes": episodes}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as root:
+            start = time.perf_counter()
+            path = generate(spec, root, workers=workers, progress=False)
+            seconds = time.perf_counter() - start  # process start and shader compilation included
+            frames = int(open_split(path)["length"].sum())
+        result[f"episodes_per_s_{workers}_worker"] = episodes / seconds
+        result[f"frames_per_s_{workers}_worker"] = frames / seconds
+    result["scaling"] = result["episodes_per_s_2_worker"] / result["episodes_per_s_1_worker"]
+    result["render_only_fps"] = render_only_fps(spec.world)
+    result["ratio_2_workers_to_ceiling"] = result["frames_per_s_2_worker"] / result["render_only_fps"]
+    return result
+
+
+#: Profile buckets: (name, how to find its functions in cProfile's keys, own or cumulative time).
+PROFILE_BUCKETS = (
+    ("physics substeps", "<built-in method sapien.pysapien.step>", "own"),
+    ("IK solves", "compute_inverse_kinematics", "own"),
+    ("drive updates", "set_drive_target", "own"),
+    ("rendering (submit + wait)", ("get_picture", "take_picture", "update_render"), "own"),
+    ("readback (float RGBA -> uint8)", "tabletop.py:render", "cum"),
+    ("scene building (fresh world per episode)", ("tabletop.py:__init__", "tabletop.py:set_objects"), "cum"),
+    ("writing to the memory-mapped split", "generate.py:_render", "cum"),
+)
+
+
+def bench_profile(size: tuple[int, int], episodes: int) -> dict:
+    import cProfile
+    import pstats
+
     from mmlang.data.conditions import TRAIN, Condition
     from mmlang.data.generate import generate
     from mmlang.data.storage import SplitSpec, world_from_config
 
     condition = Condition(name="bench", actions=["pushed left", "pushed right", "picked up", "put down"],
                           visible_objects=1, colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
+    warm = SplitSpec(condition, TRAIN, 2, 1, world_from_config(*size))
     spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(*size))
-    rates = {}
-    for workers in (1, 2):
-        with tempfile.TemporaryDirectory() as root:
-            start = time.perf_counter()
-            generate(spec, root, workers=workers, progress=False)
-            rates[workers] = episodes / (time.perf_counter() - start)
-    return {"benchmark": "workers", "size": f"{size[0]}x{size[1]}", "episodes": episodes,
-            "episodes_per_s_1_worker": rates[1], "episodes_per_s_2_workers": rates[2], "scaling": rates[2] / rates[1]}
+    with tempfile.TemporaryDirectory() as root:
+        generate(warm, root, progress=False)  # shader compilation and mesh building, once per process
+        profiler = cProfile.Profile()
+        start = time.perf_counter()
+        profiler.enable()
+        path = generate(spec, root, progress=False)
+        profiler.disable()
+        seconds = time.perf_counter() - start
+        from mmlang.data.storage import open_split
+        frames = int(open_split(path)["length"].sum())
+    stats = pstats.Stats(profiler).stats  # {(file, line, name): (cc, ncalls, own, cumulative, callers)}
+
+    def seconds_in(patterns: str | tuple[str, ...], which: str) -> float:
+        patterns = (patterns,) if isinstance(patterns, str) else patterns
+        total = 0.0
+        for (file, _, name), (_, _, own, cumulative, _) in stats.items():
+            label = f"{Path(file).name}:{name}" if file != "~" else name
+            if any(p in label for p in patterns):
+                total += own if which == "own" else cumulative
+        return total
+
+    raw = {name: seconds_in(patterns, which) for name, patterns, which in PROFILE_BUCKETS}
+    # Nested buckets: rendering runs inside render(); recording (all the rest) inside _render().
+    raw["readback (float RGBA -> uint8)"] -= raw["rendering (submit + wait)"]
+    raw["writing to the memory-mapped split"] -= seconds_in("recording.py:record", "cum")
+    episodes_seconds = seconds_in("generate.py:_render", "cum")
+    raw["Python overhead (torchrl, controller, the rest)"] = episodes_seconds - sum(raw.values())
+    result = {"benchmark": "profile", "size": f"{size[0]}x{size[1]}", "episodes": episodes, "frames": frames,
+              "frames_per_s": frames / episodes_seconds, "ms_per_frame": 1e3 * episodes_seconds / frames,
+              "card_s": seconds_in("card.py:write_card", "cum"), "split_s": seconds}
+    result.update({f"ms/frame {name}": 1e3 * t / frames for name, t in raw.items()})
+    return result
 
 
 def bench_training(episodes: int, epochs: int = 2) -> dict:
@@ -130,7 +211,7 @@ def bench_training(episodes: int, epochs: int = 2) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("benchmark", choices=("generation", "workers", "training"))
+    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
     args = parser.parse_args()
@@ -138,6 +219,8 @@ def main() -> None:
         result = bench_generation(args.size, args.episodes)
     elif args.benchmark == "workers":
         result = bench_workers(args.size, args.episodes)
+    elif args.benchmark == "profile":
+        result = bench_profile(args.size, args.episodes)
     else:
         result = bench_training(args.episodes)
     result["threads"] = torch.get_num_threads()

@@ -7,16 +7,22 @@ interrupted run stopped. Slots are marked done only after their data is written.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import logging
 import multiprocessing as mp
+import os
+import uuid
 import shutil
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import torch
+from tensordict import TensorDict
 from tqdm import tqdm
 
 from mmlang import __version__
@@ -34,39 +40,61 @@ from mmlang.data.storage import (
     open_split,
     write_json,
 )
+from mmlang.sim.tabletop import WorldConfig
+from mmlang.sim.vulkan import RENDERER
 
 log = logging.getLogger(__name__)
 
 
-@dataclass
-class _Worker:
-    """Per-process simulator state, built once per worker."""
-
-    env: Any
-    controller: Any
-    path: Path
-    td: Any
+#: The split this process writes into, keyed by (path, token of the generate call): reopened
+#: for every call, so a split deleted and made again is never written through stale files.
+_OPEN_SPLIT: tuple[tuple[str, str], TensorDict] | None = None
 
 
-_WORKER: _Worker | None = None
+def _start_worker(renderer_threads: int | None = None) -> None:
+    """Prepare a worker process. With several workers each gets one renderer thread: a CPU
+    renderer's threads would otherwise compete with the other workers' physics, while one
+    thread each lets one worker's rendering overlap another's physics."""
+    if renderer_threads is not None:
+        os.environ["LP_NUM_THREADS"] = str(renderer_threads)  # lavapipe reads it when its device starts
 
 
-def _start_worker(spec: SplitSpec, path: str) -> None:
-    global _WORKER
+@functools.cache
+def _simulator(world: WorldConfig, max_frames: int) -> tuple[Any, Any]:
+    """This process's environment and controller for ``world``, built once (shader compilation
+    and mesh preparation are paid once per process, not once per split)."""
     from mmlang.envs import ScriptedController, TabletopEnv
 
-    env = TabletopEnv(spec.world, max_frames=spec.max_frames)
-    _WORKER = _Worker(env, ScriptedController(spec.world), Path(path), open_split(Path(path)))
+    return TabletopEnv(world, max_frames=max_frames), ScriptedController(world)
 
 
-def _render(episode: EpisodeSpec) -> tuple[int, int, int]:
+def _split(path: str, token: str) -> TensorDict:
+    global _OPEN_SPLIT
+    if _OPEN_SPLIT is None or _OPEN_SPLIT[0] != (path, token):
+        _OPEN_SPLIT = ((path, token), open_split(Path(path)))
+    return _OPEN_SPLIT[1]
+
+
+@dataclass(frozen=True)
+class _Task:
+    """One episode to record into the split at ``path`` (picklable, for worker processes)."""
+
+    path: str
+    token: str
+    world: WorldConfig
+    max_frames: int
+    episode: EpisodeSpec
+
+
+def _render(task: _Task) -> tuple[int, int, int]:
     """Record one planned episode into its slot; returns (index, length, attempts)."""
     from mmlang.envs.recording import record
 
-    w = _WORKER
-    rec = record(w.env, w.controller, episode.interaction, episode.distractor, episode.episode_seed)
+    env, controller = _simulator(task.world, task.max_frames)
+    episode, td = task.episode, _split(task.path, task.token)
+    rec = record(env, controller, episode.interaction, episode.distractor, episode.episode_seed)
     frames, n = rec.frames, rec.frames.shape[0]
-    i, td = episode.index, w.td
+    i = episode.index
     td["pixels"][i, :n] = frames["pixels"]
     td["joints"][i, :n] = frames["joints"]
     td["word"][i, :n] = frames["word"]
@@ -80,6 +108,18 @@ def _render(episode: EpisodeSpec) -> tuple[int, int, int]:
     return i, n, rec.attempts
 
 
+@contextlib.contextmanager
+def worker_pool(workers: int) -> Iterator[Any]:
+    """Simulator processes shared by several ``generate`` calls (None for one worker: the
+    calling process simulates). Starting a worker costs seconds (imports, shader compilation),
+    so a DataModule's splits share one pool."""
+    if workers <= 1:
+        yield None
+        return
+    with mp.get_context("spawn").Pool(workers, initializer=_start_worker, initargs=(1,)) as pool:
+        yield pool
+
+
 def _check_disk(spec: SplitSpec, path: Path) -> None:
     need = spec.bytes_estimate()
     free = shutil.disk_usage(path.parent if path.parent.exists() else Path.cwd()).free
@@ -89,12 +129,17 @@ def _check_disk(spec: SplitSpec, path: Path) -> None:
                            f"are free under {path.parent}; free space, lower data.episodes or the image size")
 
 
-def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True) -> Path:
-    """Make sure the split exists under ``root``: reuse it, resume it, or generate it."""
+def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True, pool: Any = None) -> Path:
+    """Make sure the split exists under ``root``: reuse it, resume it, or generate it, with
+    ``workers`` processes (or those of ``pool``, from ``worker_pool``)."""
     path = spec.directory(root)
     if (path / META_FILE).exists():
         load_split(spec, root, verify=False)  # refuses a mismatching or broken one
         return path
+    if spec.renderer != RENDERER.identity:
+        raise DatasetError(f"split {spec.split} asks for pixels rendered by {spec.renderer!r}, but this process "
+                           f"renders with {RENDERER.describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
+                           "or leave SplitSpec.renderer at its default")
     path.parent.mkdir(parents=True, exist_ok=True)
     if not (path / SPEC_FILE).exists():
         _check_disk(spec, path)
@@ -106,27 +151,29 @@ def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool
     if todo and len(todo) < len(plan):
         log.info("resuming %s: %d of %d episodes already on disk", path, len(plan) - len(todo), len(plan))
     start = time.perf_counter()
+    token = uuid.uuid4().hex
+    tasks = [_Task(str(path), token, spec.world, spec.max_frames, e) for e in todo]
     with tqdm(total=len(plan), initial=len(plan) - len(todo), desc=f"{spec.split}", unit="ep",
-              disable=not progress, dynamic_ncols=True) as bar:
-        if workers <= 1:
-            _start_worker(spec, str(path))
-            for episode in todo:
-                _render(episode)
-                bar.update()
-        elif todo:
-            ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_start_worker, initargs=(spec, str(path))) as pool:
-                for _ in pool.imap_unordered(_render, todo, chunksize=1):
-                    bar.update()
+              disable=not progress, dynamic_ncols=True) as bar, contextlib.ExitStack() as stack:
+        if pool is None and tasks:
+            pool = stack.enter_context(worker_pool(workers))
+        results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
+        for _ in results:
+            bar.update()
     _finish(spec, path, plan, time.perf_counter() - start, workers)
     return path
+
+
+def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, progress: bool = True) -> list[Path]:
+    """``generate`` every split, the missing ones sharing one pool of ``workers`` processes."""
+    missing = any(not (spec.directory(root) / META_FILE).exists() for spec in specs)
+    with worker_pool(workers if missing else 1) as pool:
+        return [generate(spec, root, workers, progress, pool) for spec in specs]
 
 
 def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float, workers: int) -> None:
     """Write the metadata (marking the split complete) and the dataset card."""
     import sapien
-
-    from mmlang.sim import RENDERER
 
     td = open_split(path)
     if not bool(td["done"].all()):
@@ -144,7 +191,7 @@ def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float
         "counts": split_counts(plan),
         "episodes": spec.n_episodes,
         "image": {"width": spec.world.camera.width, "height": spec.world.camera.height},
-        "renderer": RENDERER,
+        "renderer": RENDERER.describe(),
         "versions": {"mmlang": __version__, "sapien": sapien.__version__, "torch": torch.__version__},
         "episode_length": {"min": int(lengths.min()), "mean": float(lengths.mean()), "max": int(lengths.max())},
         "retries_per_action": {a: {"episodes": episodes[a], "failed_attempts": retries[a],

@@ -22,9 +22,10 @@ from tensordict import TensorDict
 
 from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, plan_split
 from mmlang.sim.tabletop import CameraConfig, WorldConfig
+from mmlang.sim.vulkan import RENDERER
 
 #: Bump when the simulator or the layout changes what a spec's bytes are.
-DATA_FORMAT = 4
+DATA_FORMAT = 5
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"
@@ -49,6 +50,9 @@ class SplitSpec:
     seed: int = 0
     world: WorldConfig = dataclasses.field(default_factory=WorldConfig)
     max_frames: int = 40
+    #: Which driver renders the pixels (``mmlang.sim.vulkan``): pixels differ between renderers,
+    #: so a SwiftShader split is never reused as a lavapipe one.
+    renderer: str = dataclasses.field(default_factory=lambda: RENDERER.identity)
 
     def __post_init__(self) -> None:
         if self.n_episodes < 1:
@@ -63,7 +67,7 @@ class SplitSpec:
             condition = {k: condition[k] for k in ("held_out", "constant")}
         return {"format": DATA_FORMAT, "condition": condition, "split": self.split,
                 "n_episodes": self.n_episodes, "seed": self.seed, "max_frames": self.max_frames,
-                "world": dataclasses.asdict(self.world)}
+                "world": dataclasses.asdict(self.world), "renderer": self.renderer}
 
     @property
     def digest(self) -> str:

@@ -176,19 +176,36 @@ _MeshArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 @dataclass(frozen=True)
 class _Prepared:
-    painted: list[_MeshArrays]
+    painted: _MeshArrays
     fixed: list[tuple[_MeshArrays, RGB]]
     hulls: list[np.ndarray]
 
 
 @functools.cache
 def _prepared(name: str) -> _Prepared:
-    """Render arrays and collision hull points of an object, computed once per process."""
+    """Render arrays and collision hull points of an object, computed once per process.
+
+    Parts of one colour are drawn as one mesh: a CPU renderer pays per draw, and the ring's
+    twelve parts cost it twelve."""
     geometry = object_geometry(name)
+    by_colour: dict[RGB, list[_MeshArrays]] = {}
+    for mesh, rgb in geometry.fixed_parts:
+        by_colour.setdefault(rgb, []).append(_mesh_arrays(mesh))
     return _Prepared(
-        painted=[_mesh_arrays(part) for part in geometry.parts],
-        fixed=[(_mesh_arrays(mesh), rgb) for mesh, rgb in geometry.fixed_parts],
+        painted=_merged([_mesh_arrays(part) for part in geometry.parts]),
+        fixed=[(_merged(meshes), rgb) for rgb, meshes in by_colour.items()],
         hulls=[np.asarray(part.convex_hull.vertices, np.float32) for part in geometry.parts],
+    )
+
+
+def _merged(meshes: list[_MeshArrays]) -> _MeshArrays:
+    """One mesh of several: vertices stacked, each mesh's triangles shifted by the vertices before it."""
+    offsets = np.cumsum([0] + [len(m[0]) for m in meshes[:-1]])
+    return (
+        np.concatenate([m[0] for m in meshes]),
+        np.concatenate([m[1] + np.uint32(o) for m, o in zip(meshes, offsets)]),
+        np.concatenate([m[2] for m in meshes]),
+        np.concatenate([m[3] for m in meshes]),
     )
 
 
@@ -216,8 +233,7 @@ def _render_body(prepared: _Prepared, rgb: RGB) -> sapien.render.RenderBodyCompo
     """Visual meshes: parts in the paint colour, decorations in their own colours."""
     render = sapien.render.RenderBodyComponent()
     paint = sapien.render.RenderMaterial(base_color=[*rgb, 1.0])
-    for mesh in prepared.painted:
-        render.attach(_render_shape(mesh, paint))
+    render.attach(_render_shape(prepared.painted, paint))
     for mesh, own_rgb in prepared.fixed:
         render.attach(_render_shape(mesh, sapien.render.RenderMaterial(base_color=[*own_rgb, 1.0])))
     return render

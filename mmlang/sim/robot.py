@@ -154,9 +154,14 @@ def build_arm(scene: sapien.Scene, base_pose: sapien.Pose, gains: DriveGains = D
     return robot
 
 
+def finger_targets(openings: np.ndarray) -> np.ndarray:
+    """Per-finger prismatic targets for gaps of ``openings`` metres between the pads."""
+    return np.clip((np.asarray(openings, float) - FINGER_MIN_GAP) / 2, 0.0, FINGER_TRAVEL)
+
+
 def finger_target(opening: float) -> float:
     """Per-finger prismatic target for a gap of ``opening`` metres between the pads."""
-    return float(np.clip((opening - FINGER_MIN_GAP) / 2, 0.0, FINGER_TRAVEL))
+    return float(finger_targets(opening))
 
 
 def top_down_tcp(position: np.ndarray, yaw: float) -> sapien.Pose:

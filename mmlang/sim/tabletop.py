@@ -1,6 +1,6 @@
 """The tabletop world: table, arm, camera and the objects of one interaction.
 
-A ``Tabletop`` is cheap to build (about 3 ms once SwiftShader has compiled its shaders, which
+A ``Tabletop`` is cheap to build (about 3 ms once the renderer has compiled its shaders, which
 happens once per process, see ``keep_render_device``), so the environment builds a fresh one
 per episode.
 Physics runs at ``physics_hz``; one call to ``advance`` is one camera frame at ``fps``.
@@ -16,8 +16,9 @@ import numpy as np
 from transforms3d.quaternions import mat2quat
 
 from mmlang.sim import sapien
+from mmlang.sim.vulkan import quiet_driver_stderr
 from mmlang.sim.objects import build_object_actor, object_geometry
-from mmlang.sim.robot import FINGER_MIN_GAP, N_ARM_JOINTS, build_arm, finger_target
+from mmlang.sim.robot import FINGER_MIN_GAP, N_ARM_JOINTS, build_arm, finger_target, finger_targets
 
 TABLE_COLOUR = (0.42, 0.42, 0.44, 1.0)
 FLOOR_COLOUR = (0.25, 0.25, 0.27, 1.0)
@@ -28,8 +29,10 @@ WALL_COLOUR = (0.62, 0.66, 0.72, 1.0)
 def keep_render_device() -> sapien.render.RenderSystem:
     """A render system held for the life of the process. SAPIEN drops its Vulkan device, and
     with it the compiled shaders, when the last render system goes; without this every new
-    environment (one per generated split) paid the ~12 s SwiftShader compile again."""
-    return sapien.render.RenderSystem()
+    environment (one per generated split) paid the ~12 s SwiftShader compile again. The
+    driver's start-up noise on stderr is dropped."""
+    with quiet_driver_stderr():
+        return sapien.render.RenderSystem()
 
 
 @dataclass(frozen=True)
@@ -193,13 +196,22 @@ class Tabletop:
     # --- stepping ------------------------------------------------------------------------
     def advance(self, arm_target: np.ndarray, opening: float) -> None:
         """Simulate one camera frame, ramping the drive targets linearly to the new ones."""
-        start, start_opening = self._target, self._opening
+        arm_target = np.asarray(arm_target, float)
         n = self.config.substeps
-        for k in range(1, n + 1):
-            t = k / n
-            self._apply_targets(start + t * (arm_target - start), start_opening + t * (opening - start_opening))
+        if opening == self._opening and np.array_equal(arm_target, self._target):
+            for _ in range(n):  # the drives already hold these targets: nothing to ramp
+                self.scene.step()
+            return
+        ramp = np.arange(1, n + 1)[:, None] / n
+        arm = (self._target + ramp * (arm_target - self._target)).tolist()
+        fingers = finger_targets(self._opening + ramp[:, 0] * (opening - self._opening)).tolist()
+        for arm_q, finger in zip(arm, fingers):
+            for joint, q in zip(self._arm_joints, arm_q):
+                joint.set_drive_target(q)
+            for joint in self._finger_joints:
+                joint.set_drive_target(finger)
             self.scene.step()
-        self._target, self._opening = np.asarray(arm_target, float).copy(), float(opening)
+        self._target, self._opening = arm_target.copy(), float(opening)
 
     def hold(self) -> None:
         """Simulate one camera frame with the drive targets unchanged."""

@@ -13,8 +13,8 @@ batch_size: 32
 samples_per_epoch: null
 num_workers: 0
 pin_memory: false
-# Simulator processes for generation (SwiftShader already renders on both cores: ~1.2x).
-generation_workers: 1
+# Simulator processes for generation (with lavapipe, one renderer thread each: see README).
+generation_workers: 2
 condition:
   _target_: mmlang.data.conditions.Condition
   held_out:
