@@ -16,7 +16,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from mmlang.callbacks import StudyReport
 from mmlang.data.datamodule import StudyDataModule
-from mmlang.data.storage import DATA_DIR
 from mmlang.models import FusionLSTM
 
 log = logging.getLogger(__name__)
@@ -36,7 +35,8 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, FusionLSTM, L.Trainer]:
     if not isinstance(model, FusionLSTM):
         raise ConfigError(f"cfg.model must build a mmlang.models.FusionLSTM (or subclass), got {type(model).__name__}")
     try:
-        datamodule = instantiate(cfg.data, _convert_="all", keys=[k for k in model.batch_keys if k not in ("word", "mask", "interaction")])
+        datamodule = instantiate(cfg.data, _convert_="all", keys=[k for k in model.batch_keys if k not in ("word", "mask", "interaction")],
+                                 features=model.cached_features())
     except Exception as error:  # noqa: BLE001
         raise ConfigError(f"cannot build the data from cfg.data: {_root_cause(error)}") from error
     callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values() if c is not None]
@@ -52,17 +52,10 @@ def _root_cause(error: BaseException) -> str:
     return f"{type(error).__name__}: {error}"
 
 
-def _resolved(cfg: DictConfig) -> dict[str, Any]:
+def resolved_config(cfg: DictConfig) -> dict[str, Any]:
     """The run's config as plain data, without Hydra's own node (present in compose-API runs)."""
     return {k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
             for k, v in cfg.items() if k != "hydra"}
-
-
-def prepare(datamodule: StudyDataModule, model: FusionLSTM) -> None:
-    """Generate missing splits, then let the model cache per-dataset features (frozen VGG)."""
-    datamodule.prepare_data()
-    for path in datamodule.split_paths().values():
-        model.precompute(path / DATA_DIR)
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
@@ -70,7 +63,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     start = time.perf_counter()
     L.seed_everything(cfg.seed, workers=True)
     datamodule, model, trainer = build(cfg)
-    prepare(datamodule, model)
+    datamodule.prepare_data()  # missing splits and feature caches (both resume)
     generated = time.perf_counter()
     if cfg.train:
         trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
@@ -80,7 +73,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
     if report is not None:
         report.context = {
-            "config": _resolved(cfg),
+            "config": resolved_config(cfg),
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()},
             "seconds": {"data": generated - start, "training": trained - generated},
             "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,

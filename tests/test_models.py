@@ -4,12 +4,10 @@ from __future__ import annotations
 
 from functools import partial
 from pathlib import Path
-from urllib.error import URLError
 
 import lightning as L
 import pytest
 import torch
-import torchvision
 from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import OmegaConf
@@ -26,9 +24,6 @@ from mmlang.models.encoders import (
     ConvEncoder,
     JointEncoder,
     LanguageEncoder,
-    VGG16Encoder,
-    WeightsUnavailableError,
-    cache_complete,
 )
 from mmlang.models.encoders.vision import random_shift
 
@@ -175,78 +170,6 @@ def test_language_encoder_one_hot_and_mask_neurons() -> None:
     assert [SLOTS[i] for i in MASK_NEURON_INDEX] == list(MASK_NEURON_SLOTS)
 
 
-# --------------------------------------------------------------------------- VGG-16
-
-
-@pytest.fixture(scope="session")
-def vgg_weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A randomly initialised torchvision vgg16 state dict (its conv part, plus a classifier
-    key that loading must skip); the 120 M classifier weights would only cost time."""
-    with torch.device("meta"):
-        vgg = torchvision.models.vgg16(weights=None)
-    features = vgg.features.to_empty(device="cpu")
-    for layer in features:
-        if isinstance(layer, nn.Conv2d):
-            layer.reset_parameters()
-    state = {f"features.{k}": v for k, v in features.state_dict().items()}
-    state["classifier.6.bias"] = torch.zeros(1000)
-    path = tmp_path_factory.mktemp("weights") / "vgg16_random.pth"
-    torch.save(state, path)
-    return path
-
-
-def test_vgg16_loads_weights_path_frozen(vgg_weights: Path) -> None:
-    encoder = VGG16Encoder(weights_path=vgg_weights)
-    saved = torch.load(vgg_weights, weights_only=True)
-    loaded = encoder.backbone.features.state_dict()
-    assert all(torch.equal(loaded[k], saved[f"features.{k}"]) for k in loaded)
-    assert not any(p.requires_grad for p in encoder.backbone.parameters())
-    assert all(p.requires_grad for p in encoder.head.parameters())
-    encoder.train()
-    assert not encoder.backbone.training and encoder.head.training
-    assert encoder.in_keys == ("pixels",) and encoder.out_features == 32
-    assert encoder(torch.zeros(2, 3, 32, 32, 3, dtype=torch.uint8)).shape == (2, 3, 32)
-
-
-def test_vgg16_without_weights_fails_clearly(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    with pytest.raises(WeightsUnavailableError, match="weights_path"):
-        VGG16Encoder(weights_path=tmp_path / "missing.pth")
-    with pytest.raises(WeightsUnavailableError, match="never used with random weights"):
-        VGG16Encoder(weights=None)
-
-    def offline(*args, **kwargs):
-        raise URLError("no network")
-
-    monkeypatch.setattr(torchvision.models.VGG16_Weights.IMAGENET1K_V1.__class__, "get_state_dict", offline)
-    with pytest.raises(WeightsUnavailableError, match=r"vgg16-397923af\.pth.*checkpoints.*weights_path"):
-        VGG16Encoder(weights="IMAGENET1K_V1")
-    with pytest.raises(WeightsUnavailableError):  # cached too: at construction, before any data work
-        VGG16Encoder(weights="IMAGENET1K_V1", cached=True)
-
-
-def test_vgg16_feature_cache_matches_pixels(vgg_weights: Path, tmp_path: Path) -> None:
-    path = tmp_path / "data"
-    synthetic_data(4, size=(32, 32)).memmap_(path)
-    cached = VGG16Encoder(weights_path=vgg_weights, cached=True, cache_dtype="float32", batch_size=20)
-    assert cached.in_keys == ("vgg16_features",) and cached.backbone is None
-    cached.precompute(path)
-    assert cache_complete(path, "vgg16_features", cached.fingerprint)
-    assert not cache_complete(path, "vgg16_features", "torchvision:IMAGENET1K_V1")  # other weights: stale
-    data = TensorDict.load_memmap(path)  # the features are stored with the frames
-    features, mask = data["vgg16_features"], data["mask"]
-    assert features.shape == (4, 10, 25088) and features.dtype == torch.float32
-    assert (~mask).any() and (features[~mask] == 0).all()
-
-    direct = VGG16Encoder(weights_path=vgg_weights).eval()
-    cached.head.load_state_dict(direct.head.state_dict())
-    cached.eval()
-    with torch.no_grad():
-        assert torch.allclose(direct(data["pixels"])[mask], cached(features)[mask], atol=1e-5)
-
-    cached.weights_path = tmp_path / "gone.pth"  # a complete cache needs no weights
-    cached.precompute(path)
-
-
 # --------------------------------------------------------------------------- curriculum
 
 
@@ -352,7 +275,7 @@ def test_fusion_input_size_is_computed_from_the_encoders() -> None:
     assert no_joints.batch_keys == ["pixels", "word", "mask", "interaction"]
 
 
-def test_hydra_config_composes_and_swaps_encoders(vgg_weights: Path) -> None:
+def test_hydra_config_composes_and_swaps_encoders() -> None:
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         cfg = compose(overrides=["+model=fusion_lstm"])
         model = instantiate(cfg.model)
@@ -365,12 +288,12 @@ def test_hydra_config_composes_and_swaps_encoders(vgg_weights: Path) -> None:
         assert scheduler["monitor"] == "val/free_running/sentence_acc"
         assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
 
-        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=vgg16",
-                     f"model.encoders.vision.weights_path={vgg_weights}"]
+        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=efficientnet_lite0"]
         model = instantiate(compose(overrides=overrides).model)
         assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
-        assert model.encoders["vision"].in_keys == ("vgg16_features",)  # cached: reads precomputed features
-        assert model.batch_keys == ["vgg16_features", "word", "mask", "interaction"]
+        assert model.encoders["vision"].in_keys == ("vision_features",)  # cached: reads precomputed features
+        assert model.batch_keys == ["vision_features", "word", "mask", "interaction"]
+        assert list(model.cached_features()) == ["vision_features"]
 
 
 def test_custom_core_plugs_in_through_config() -> None:

@@ -59,7 +59,7 @@ def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None,
     if experiment:
         overrides.insert(0, f"experiment={experiment}")
     if experiment == "study":
-        overrides += [f"model.encoders.vision.weights_path={vgg16_file}", "data.num_workers=0"]
+        overrides += [f"model.encoders.vision.backbone.weights_path={vgg16_file}", "data.num_workers=0"]
     cfg = compose_run(tmp_path, data_dir, *overrides)
     metrics = run(cfg)
     assert "test_generalization_v1" in metrics and "train_final" in metrics
@@ -116,7 +116,7 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
 
 @pytest.mark.parametrize("override, message", [
     ("model.encoders.vision._target_=mmlang.models.encoders.NoSuchEncoder", "cannot build the model"),
-    ("model/encoders/vision=vgg16", "VGG-16"),
+    ("model/encoders/vision=vgg16", "vgg16 IMAGENET1K_V1 weights"),
     ("data.condition.visible_objects=3", "visible_objects"),
 ])
 def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_path: Path) -> None:

@@ -42,10 +42,12 @@ class StudyReport(L.Callback):
         self._started = time.perf_counter()
 
     def on_test_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        self.output_dir.mkdir(parents=True, exist_ok=True)
         self.context.setdefault("seconds", {})["evaluation"] = time.perf_counter() - self._started
         self.metrics = {s: {m: {k: _plain(v) for k, v in vals.items() if k != "confusion"} for m, vals in modes.items()}
                         for s, modes in pl_module.results.items()}
+        if not trainer.is_global_zero:  # metrics are synced; under DDP one process writes them
+            return
+        self.output_dir.mkdir(parents=True, exist_ok=True)
         examples = self._examples(trainer, pl_module)
         payload = {"metrics": self.metrics, "examples": examples, **self.context}
         (self.output_dir / RESULTS_FILE).write_text(json.dumps(payload, indent=2, default=str))

@@ -12,7 +12,8 @@ from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
-from mmlang.data.generate import generate
+from mmlang.data.features import FeatureExtractor, compute_features, load_features
+from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
 
 #: Keys every batch carries besides the ones the model asks for.
@@ -63,7 +64,10 @@ class StudyDataModule(L.LightningDataModule):
             and ``val_final``): the study reports them computed with the final model.
         samples_per_epoch: training episodes drawn per epoch (several shuffled passes when
             larger than the split). Small-scale runs use it to keep the study's epoch-counted
-            schedule (LR patience) meaningful: 240 episodes are 5000/21 of a study epoch.
+            schedule (LR patience) meaningful.
+        features: per-frame features to cache and serve, by batch key (a frozen backbone's,
+            from ``FusionLSTM.cached_features()``): computed once per split in ``prepare_data``,
+            stored beside the split, loaded with it.
     """
 
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int = 0,
@@ -71,7 +75,8 @@ class StudyDataModule(L.LightningDataModule):
                  keys: Sequence[str] = ("pixels", "joints"), batch_size: int = 32, num_workers: int = 0,
                  pin_memory: bool = False, generation_workers: int = 1, max_frames: int = 40,
                  verify: bool = True, report_training_sets: bool = True,
-                 samples_per_epoch: int | None = None) -> None:
+                 samples_per_epoch: int | None = None,
+                 features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
         if unknown:
@@ -90,6 +95,7 @@ class StudyDataModule(L.LightningDataModule):
         if samples_per_epoch is not None and samples_per_epoch < 1:
             raise ValueError(f"samples_per_epoch must be a positive number of episodes or null, got {samples_per_epoch}")
         self.samples_per_epoch = samples_per_epoch
+        self.features = dict(features or {})
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
         self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) for split, n in counts.items()}
@@ -99,14 +105,21 @@ class StudyDataModule(L.LightningDataModule):
         return {split: spec.directory(self.root) for split, spec in self.specs.items()}
 
     def prepare_data(self) -> None:
-        """Generate whatever split is missing (resuming interrupted ones)."""
+        """Generate whatever split is missing, then cache its features (both resume)."""
+        generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers)
         for spec in self.specs.values():
-            generate(spec, self.root, workers=self.generation_workers)
+            for extractor in self.features.values():
+                compute_features(spec.directory(self.root), extractor)
 
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
             if split not in self.data:
-                self.data[split] = load_split(spec, self.root, verify=self.verify)
+                td = load_split(spec, self.root, verify=self.verify)
+                if self.features:
+                    path = spec.directory(self.root)
+                    td = td.clone(recurse=False).update(
+                        {key: load_features(path, extractor, self.verify) for key, extractor in self.features.items()})
+                self.data[split] = td
 
     def dataset(self, split: str) -> EpisodeDataset:
         if split not in self.specs:

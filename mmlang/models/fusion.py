@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from functools import partial
-from pathlib import Path
 from typing import Any
 
 import lightning as L
@@ -99,11 +98,10 @@ class FusionLSTM(L.LightningModule):
         keys = [k for e in self.encoders.values() for k in e.in_keys if k not in provided]
         return list(dict.fromkeys([*keys, *TARGET_KEYS]))
 
-    def precompute(self, path: str | Path) -> None:
-        """Let every encoder cache what it needs in the memory-mapped data set stored at ``path``
-        (see ``Encoder.precompute``); call it before the data set is loaded."""
-        for encoder in self.encoders.values():
-            encoder.precompute(path)
+    def cached_features(self) -> dict[str, Any]:
+        """Every encoder's per-data-set features, by batch key, for the DataModule to cache
+        (``StudyDataModule(features=...)``); e.g. a frozen backbone's."""
+        return {key: extractor for e in self.encoders.values() for key, extractor in e.cached_features().items()}
 
     # ----------------------------------------------------------------- forward passes
 

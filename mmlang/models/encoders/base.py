@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+from typing import Any
 
 from torch import nn
 
@@ -24,10 +24,7 @@ class Encoder(nn.Module):
         self.in_keys = tuple(in_keys)
         self.out_features = out_features
 
-    def precompute(self, path: str | Path) -> None:
-        """Add what this encoder caches to the memory-mapped data set stored at ``path``; by
-        default nothing.
-
-        Call it once per data set, before loading it (e.g. in ``DataModule.prepare_data``), so
-        that its batches carry every key in ``in_keys``.
-        """
+    def cached_features(self) -> dict[str, Any]:
+        """Batch keys this encoder reads that the data side computes once per data set, with
+        the extractor that computes each (see ``mmlang.data.features``); by default none."""
+        return {}

@@ -1,14 +1,18 @@
-# The study's vision path: frozen ImageNet VGG-16 (25088 features) -> Linear(32) -> dropout.
-# cached: features are computed once per data set by model.precompute(data) and read from the
-# key vgg16_features; cached=false runs the backbone on pixels every step.
+# The study's vision path: frozen ImageNet VGG-16, conv5 pooled to 7x7 (25088 features)
+# -> Linear(32) -> dropout. Features are computed once per data set and cached beside it
+# (mmlang.data.features); training reads them from the key vision_features.
 # Weights: torchvision's IMAGENET1K_V1 (downloaded into torch hub's checkpoints dir, or copied
-# there as vgg16-397923af.pth), or weights_path=<a vgg16 state_dict .pth>.
-_target_: mmlang.models.encoders.VGG16Encoder
+# there as vgg16-397923af.pth), or backbone.weights_path=<a vgg16 state_dict .pth>.
+_target_: mmlang.models.encoders.FrozenVisionEncoder
 out_features: 32
 dropout: 0.5
-weights: IMAGENET1K_V1
-weights_path: null
 cached: true
-features_key: vgg16_features
-cache_dtype: float16
-batch_size: 64
+features_key: vision_features
+backbone:
+  _target_: mmlang.models.encoders.VGG16Features
+  weights: IMAGENET1K_V1
+  weights_path: null
+  layers: [final]
+  pool: [grid]     # any of avg, max (global), grid (avg over grid cells), concatenated
+  grid: [7, 7]
+  input_scale: 1.0

@@ -1,0 +1,113 @@
+"""Per-frame features of a split, computed once by a frozen network and cached beside the split.
+
+A frozen backbone's features are the same every epoch, so the DataModule computes them once
+per machine (in ``prepare_data``) and serves them like any other key. The cache lives in the
+split's folder under ``features/<digest of the extractor's fingerprint>/``: its own
+memory-mapped arrays, never written into the split itself. Like generation it is resumable
+(episodes are marked done one by one) and checked (a CRC per episode; a cache made by another
+extractor, or with changed bytes, is refused, not used).
+"""
+
+from __future__ import annotations
+
+import json
+import zlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torch import Tensor
+from tqdm.auto import tqdm
+
+from mmlang.data.storage import DATA_DIR, DatasetError, open_split, write_json
+
+FEATURES_DIR = "features"
+INFO_FILE = "features.json"
+CACHE_DTYPE = torch.float16
+
+
+class FeatureExtractor(Protocol):
+    """What a model hands the data side to cache (e.g. a ``FrozenBackbone``)."""
+
+    fingerprint: str
+    digest: str
+    feature_size: int
+
+    def __call__(self, pixels: Tensor) -> Tensor:
+        """``[N, H, W, 3]`` uint8 frames -> ``[N, feature_size]`` features."""
+
+
+def cache_directory(split_path: Path, extractor: FeatureExtractor) -> Path:
+    return Path(split_path) / FEATURES_DIR / extractor.digest
+
+
+def _checksum(features: Tensor) -> int:
+    return zlib.crc32(np.ascontiguousarray(features.numpy()).tobytes())
+
+
+def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_batch: int = 256,
+                     device: str | torch.device | None = None, progress: bool = True) -> Path:
+    """Make sure ``split_path`` has the extractor's features of every valid frame (padding
+    frames stay zero); resume an interrupted cache, keep a finished one."""
+    directory = cache_directory(split_path, extractor)
+    info = {"fingerprint": extractor.fingerprint, "feature_size": extractor.feature_size, "dtype": str(CACHE_DTYPE)}
+    if (directory / INFO_FILE).exists():
+        _check_info(directory, info)
+        cache = TensorDict.load_memmap(directory / DATA_DIR)
+        if bool(cache["done"].all()):
+            return directory
+    split = open_split(Path(split_path))
+    n, t = split["mask"].shape
+    if not (directory / INFO_FILE).exists():
+        directory.mkdir(parents=True, exist_ok=True)
+        TensorDict({"features": torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
+                    "checksum": torch.zeros(n, dtype=torch.int64),
+                    "done": torch.zeros(n, dtype=torch.bool)}, batch_size=[n]).memmap_like(directory / DATA_DIR)
+        write_json(directory / INFO_FILE, info)
+    cache = TensorDict.load_memmap(directory / DATA_DIR)
+    todo = [i for i in range(n) if not bool(cache["done"][i])]
+    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+    lengths = split["length"]
+    per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
+    with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=f"features {Path(split_path).name}",
+              unit="frame", disable=not progress, dynamic_ncols=True) as bar:
+        for start in range(0, len(todo), per_batch):
+            episodes = todo[start:start + per_batch]
+            frames = torch.cat([split["pixels"][i, :int(lengths[i])] for i in episodes])
+            features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
+            for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
+                cache["features"][i, :len(chunk)] = chunk
+                cache["checksum"][i] = _checksum(cache["features"][i])
+                cache["done"][i] = True  # last: an episode counts once all of it is on disk
+            bar.update(len(frames))
+    return directory
+
+
+def _check_info(directory: Path, info: Mapping[str, object]) -> None:
+    stored = json.loads((directory / INFO_FILE).read_text())
+    if stored != json.loads(json.dumps(info)):
+        raise DatasetError(f"feature cache {directory} was made by another extractor ({stored.get('fingerprint')}); "
+                           f"delete {directory} and rerun")
+
+
+def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = True) -> Tensor:
+    """The cached ``[N, T, feature_size]`` features (memory-mapped), refusing an unfinished,
+    foreign or corrupted cache."""
+    directory = cache_directory(split_path, extractor)
+    rerun = "rerun the same command to finish it (prepare_data computes it)"
+    if not (directory / INFO_FILE).exists():
+        raise DatasetError(f"no feature cache at {directory}; {rerun}")
+    _check_info(directory, {"fingerprint": extractor.fingerprint, "feature_size": extractor.feature_size,
+                            "dtype": str(CACHE_DTYPE)})
+    cache = TensorDict.load_memmap(directory / DATA_DIR)
+    if not bool(cache["done"].all()):
+        raise DatasetError(f"feature cache {directory} is incomplete; {rerun}")
+    if verify:
+        for i in range(cache.shape[0]):
+            if _checksum(cache["features"][i]) != int(cache["checksum"][i]):
+                raise DatasetError(f"episode {i} of the feature cache {directory} is corrupted (checksum mismatch); "
+                                   f"delete {directory} and rerun")
+    return cache["features"]

@@ -1,0 +1,191 @@
+"""Frozen pretrained vision: weights that load offline and are really ImageNet's, read-out
+sizes the fusion network relies on, and the per-split feature cache (reused, resumed,
+invalidated, refused when corrupted)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import imageio.v3 as iio
+import matplotlib.cbook
+import numpy as np
+import pytest
+import torch
+import torchvision
+from torch import Tensor, nn
+
+from mmlang.data.conditions import TRAIN, Condition
+from mmlang.data.features import cache_directory, compute_features, load_features
+from mmlang.data.generate import generate
+from mmlang.data.storage import DATA_DIR, SPLIT_KEYS, DatasetError, SplitSpec, open_split, world_from_config
+from mmlang.models import FusionLSTM
+from mmlang.models.encoders import (
+    EfficientNetLite0Features,
+    FrozenVisionEncoder,
+    JointEncoder,
+    LanguageEncoder,
+    ResNet18Features,
+    VGG16Features,
+    WeightsUnavailableError,
+)
+from mmlang.models.encoders.efficientnet_lite import efficientnet_lite0_weights_file, load_efficientnet_lite0
+
+MILITARY_UNIFORM = 652  # ImageNet class of matplotlib's sample photo of Grace Hopper in uniform
+
+
+def random_state_file(directory: Path, arch: str) -> Path:
+    """A torchvision ``arch`` state dict with random weights: the local-file loading path."""
+    path = directory / f"{arch}_random.pth"
+    torch.save(torchvision.models.get_model(arch, weights=None).state_dict(), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def weight_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    directory = tmp_path_factory.mktemp("weights")
+    return {arch: random_state_file(directory, arch) for arch in ("vgg16", "resnet18")}
+
+
+@pytest.fixture(scope="module")
+def split_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real generated split: six tiny episodes of the tabletop."""
+    condition = Condition(name="frozen", actions=["pushed left", "picked up"], visible_objects=1,
+                          colours={"banana": ["yellow"], "ring": ["red"]})
+    spec = SplitSpec(condition, TRAIN, 6, 0, world_from_config(64, 36))
+    return generate(spec, tmp_path_factory.mktemp("data"), progress=False)
+
+
+def test_efficientnet_lite0_is_imagenets_and_loads_offline() -> None:
+    """The packaged weights, mapped onto timm's network, recognise a photo: no hub, no random net."""
+    model = load_efficientnet_lite0()
+    photo = iio.imread(matplotlib.cbook.get_sample_data("grace_hopper.jpg"))
+    image = torch.from_numpy(np.ascontiguousarray(photo)).permute(2, 0, 1).float().div(255)
+    image = nn.functional.interpolate(image[None], size=(224, 224), mode="bilinear", antialias=True)
+    with torch.no_grad():
+        probabilities = model((image - 0.5) / 0.5).softmax(dim=1)[0]
+    assert int(probabilities.argmax()) == MILITARY_UNIFORM and probabilities.max() > 0.3
+    assert efficientnet_lite0_weights_file().name == "efficientnet-lite0-57934424.pth"
+
+
+@pytest.mark.parametrize("layers, pool, grid, size", [
+    (["stride16"], "avg", [1, 1], 112),
+    (["final"], "max", [1, 1], 1280),
+    (["stride16", "final"], ["avg", "max"], [1, 1], 2 * (112 + 1280)),
+    (["stride16"], ["grid", "max"], [3, 4], 112 * 13),
+    (["stride32"], "grid", [2, 3], 320 * 6),
+])
+def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[str], pool: str | list[str], grid: list[int],
+                                                                   size: int) -> None:
+    backbone = EfficientNetLite0Features(layers=layers, pool=pool, grid=grid)
+    frames = torch.randint(0, 256, (2, 3, 36, 64, 3), dtype=torch.uint8)
+    assert backbone.feature_size == size and backbone(frames).shape == (2, 3, size)
+    model = FusionLSTM({"vision": FrozenVisionEncoder(backbone, out_features=16), "joints": JointEncoder(),
+                        "language": LanguageEncoder()})
+    assert model.in_features == 16 + 6 + 24
+    assert not any(k.startswith("encoders.vision.backbone") for k in model.state_dict())  # frozen: not checkpointed
+    assert all(p.requires_grad for p in model.encoders["vision"].head.parameters())
+
+
+def test_input_scale_enlarges_frames_before_the_network() -> None:
+    small = EfficientNetLite0Features(layers=["stride16"], pool="avg")
+    enlarged = EfficientNetLite0Features(layers=["stride16"], pool="avg", input_scale=2.0)
+    frames = torch.randint(0, 256, (1, 36, 64, 3), dtype=torch.uint8)
+    assert small.fingerprint != enlarged.fingerprint
+    assert not torch.allclose(small(frames), enlarged(frames))
+
+
+def test_torchvision_backbones_load_local_files(weight_files: dict[str, Path]) -> None:
+    frames = torch.randint(0, 256, (2, 64, 64, 3), dtype=torch.uint8)
+    vgg = VGG16Features(weights_path=weight_files["vgg16"], layers=["final"], pool="grid", grid=[7, 7])
+    assert vgg.feature_size == 25088 and vgg(frames).shape == (2, 25088)  # the study's read-out
+    resnet = ResNet18Features(weights_path=weight_files["resnet18"], layers=["stride16", "final"], pool=["avg", "max"])
+    assert resnet.feature_size == 2 * (256 + 512) and resnet(frames).shape == (2, 1536)
+    saved = torch.load(weight_files["resnet18"], weights_only=True)
+    assert torch.equal(resnet._network.conv1.weight, saved["conv1.weight"])
+
+
+def test_missing_or_wrong_weights_fail_at_construction_with_the_fix(tmp_path: Path, weight_files: dict[str, Path],
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(WeightsUnavailableError, match="is not a file"):
+        EfficientNetLite0Features(weights_path=tmp_path / "missing.pth")
+    with pytest.raises(WeightsUnavailableError, match="not an EfficientNet-Lite0 state dict.*missing"):
+        EfficientNetLite0Features(weights_path=weight_files["resnet18"])
+    with pytest.raises(WeightsUnavailableError, match="never used with random weights"):
+        ResNet18Features(weights=None)
+    with pytest.raises(ValueError, match="unknown vgg16 weights 'IMAGENET9K'"):
+        VGG16Features(weights="IMAGENET9K")
+    monkeypatch.setattr(torch.hub, "get_dir", lambda: str(tmp_path / "hub"))  # nothing downloaded there
+
+    def offline(*args: object, **kwargs: object) -> None:
+        raise OSError("no network")
+
+    monkeypatch.setattr(torchvision.models.ResNet18_Weights.IMAGENET1K_V1.__class__, "get_state_dict", offline)
+    with pytest.raises(WeightsUnavailableError, match=r"resnet18-f37072fd\.pth.*checkpoints.*weights_path"):
+        ResNet18Features(weights="IMAGENET1K_V1")
+
+
+class CountingExtractor:
+    """A real backbone that counts its calls and can stop (like Ctrl-C) after ``stop_after``."""
+
+    def __init__(self, backbone: EfficientNetLite0Features, stop_after: int | None = None) -> None:
+        self.backbone, self.stop_after, self.calls = backbone, stop_after, 0
+        self.fingerprint, self.digest, self.feature_size = backbone.fingerprint, backbone.digest, backbone.feature_size
+
+    def __call__(self, pixels: Tensor) -> Tensor:
+        if self.stop_after is not None and self.calls >= self.stop_after:
+            raise KeyboardInterrupt
+        self.calls += 1
+        return self.backbone(pixels)
+
+
+@pytest.fixture(scope="module")
+def backbone() -> EfficientNetLite0Features:
+    return EfficientNetLite0Features(layers=["stride16"], pool="avg")
+
+
+def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backbone: EfficientNetLite0Features) -> None:
+    counting = CountingExtractor(backbone)
+    compute_features(split_dir, counting, frames_per_batch=1, progress=False)
+    assert counting.calls == 6  # one episode per call
+    split = open_split(split_dir)
+    features = load_features(split_dir, backbone)
+    mask = split["mask"]
+    assert features.shape == (*mask.shape, 112) and features.dtype == torch.float16
+    assert (features[~mask] == 0).all()
+    direct = backbone(split["pixels"][0, : int(split["length"][0])]).half()
+    assert torch.allclose(features[0, : int(split["length"][0])].float(), direct.float(), atol=1e-2)
+    compute_features(split_dir, counting, progress=False)
+    assert counting.calls == 6  # complete: nothing recomputed
+    assert set(open_split(split_dir).keys()) == SPLIT_KEYS  # the split itself is never written
+
+
+def test_interrupted_cache_resumes_to_the_same_features(tmp_path: Path, split_dir: Path,
+                                                        backbone: EfficientNetLite0Features) -> None:
+    other = EfficientNetLite0Features(layers=["stride16"], pool="max")  # its own cache folder
+    with pytest.raises(KeyboardInterrupt):
+        compute_features(split_dir, CountingExtractor(other, stop_after=2), frames_per_batch=1, progress=False)
+    with pytest.raises(DatasetError, match="incomplete"):
+        load_features(split_dir, other)
+    resumed = CountingExtractor(other)
+    compute_features(split_dir, resumed, frames_per_batch=1, progress=False)
+    assert resumed.calls == 4  # the two finished episodes were kept
+    uninterrupted = other(open_split(split_dir)["pixels"][5, : int(open_split(split_dir)["length"][5])]).half()
+    assert torch.allclose(load_features(split_dir, other)[5, : len(uninterrupted)].float(), uninterrupted.float(), atol=1e-2)
+
+
+def test_changed_weights_make_a_new_cache_and_corruption_is_refused(tmp_path: Path, split_dir: Path,
+                                                                    backbone: EfficientNetLite0Features) -> None:
+    copy = tmp_path / "lite0-copy.pth"
+    copy.write_bytes(efficientnet_lite0_weights_file().read_bytes())
+    moved = EfficientNetLite0Features(weights_path=copy, layers=["stride16"], pool="avg")
+    assert moved.digest != backbone.digest
+    assert cache_directory(split_dir, moved) != cache_directory(split_dir, backbone)
+    with pytest.raises(DatasetError, match="no feature cache"):
+        load_features(split_dir, moved)
+    compute_features(split_dir, moved, progress=False)
+    features_file = next((cache_directory(split_dir, moved) / DATA_DIR).glob("features*.memmap"))
+    data = bytearray(features_file.read_bytes())
+    data[100:104] = b"\x12\x34\x56\x78"
+    features_file.write_bytes(bytes(data))
+    with pytest.raises(DatasetError, match="corrupted"):
+        load_features(split_dir, moved)
