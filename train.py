@@ -4,22 +4,43 @@
     python train.py experiment=ablation_no_joints    # the same without joint input
     python train.py experiment=study data=v2_c6_o9_notx_a4 seed=1
     python train.py ckpt_path=outputs/.../checkpoints/last.ckpt   # resume
+    python train.py -m grid=small                    # the study's grid: 30 experiments x 3 seeds
 
 Data are generated on first use (content-addressed under paths.data_dir) and shared by every
-run that asks for the same condition and scale.
+run that asks for the same condition and scale. Returns the monitored metric (model.monitor,
+as the final model reached it), so Hydra sweepers such as Optuna can drive it.
 """
 
 from __future__ import annotations
 
+import math
+
 import hydra
 from omegaconf import DictConfig
 
-from mmlang.training import run
+from mmlang.grid import GridRun, finish_wandb, monitored_value
+from mmlang.training import build, run
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
-def main(cfg: DictConfig) -> dict:
-    return run(cfg)
+def main(cfg: DictConfig) -> float:
+    grid_run = GridRun.of(cfg)
+    if grid_run is not None:
+        finished = grid_run.finished(cfg)
+        if finished is not None:
+            return monitored_value(finished["metrics"], cfg.model.monitor)
+        if cfg.grid.prepare_only:
+            datamodule, _, _ = build(cfg)
+            datamodule.prepare_data()
+            return math.nan  # nothing trained, nothing measured
+        grid_run.resume_if_interrupted(cfg)
+    try:
+        metrics = run(cfg)
+    finally:
+        finish_wandb()
+    if grid_run is not None:
+        grid_run.publish()
+    return monitored_value(metrics, cfg.model.monitor)
 
 
 if __name__ == "__main__":

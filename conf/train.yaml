@@ -11,6 +11,8 @@ defaults:
   - callbacks: default
   - paths: default
   - hydra: default
+  # grid=small|study: the study's grid, resumable (conf/grid/, experiments/README.md)
+  - grid: null
   - experiment: null
 
 # Names the run (output folder, wandb run); experiments set their own.

@@ -8,14 +8,18 @@ from __future__ import annotations
 import json
 import math
 import statistics
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from mmlang.visualize import accuracy_bars
 
-#: Config keys (dotted; a key covers everything below it) that may differ between repeats.
-REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root")
+#: Config keys (dotted; a key covers everything below it) that may differ between repeats:
+#: the seed, names and places, and settings that change how a run executes but not its numbers
+#: (loader and generation processes; generated data are byte-identical for any worker count).
+REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root", "grid",
+               "data.num_workers", "data.pin_memory", "data.generation_workers")
 
 
 @dataclass(frozen=True)
@@ -25,6 +29,14 @@ class Spread:
     mean: float
     std: float  # sample standard deviation; nan for a single run
     n: int
+
+    @classmethod
+    def of(cls, values: Sequence[float]) -> Spread:
+        """Mean and sample standard deviation of one metric's values, one per run."""
+        if not values:
+            raise ValueError("a spread needs at least one run's value")
+        std = statistics.stdev(values) if len(values) > 1 else math.nan
+        return cls(statistics.fmean(values), std, len(values))
 
     def percent(self) -> str:
         if math.isnan(self.std):
@@ -54,20 +66,29 @@ def _differences(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]
     return [] if a == b else [(prefix.rstrip("."), a, b)]
 
 
+def differing_keys(reference: dict[str, Any], run: dict[str, Any], may_differ: Sequence[str] = ()) -> list[str]:
+    """Dotted config keys in which ``run`` differs from ``reference`` (both results.json
+    payloads), besides ``REPEAT_KEYS``, ``may_differ`` and paths inside each run's own output
+    directory."""
+    allowed_keys = (*REPEAT_KEYS, *may_differ)
+
+    def own_path(value: Any, of: dict[str, Any]) -> bool:
+        out = of["config"].get("paths", {}).get("output_dir")
+        return isinstance(value, str) and bool(out) and value.startswith(out)
+
+    def allowed(key: str, a: Any, b: Any) -> bool:
+        if any(key == k or key.startswith(k + ".") for k in allowed_keys):
+            return True
+        return own_path(a, reference) and own_path(b, run)
+
+    return [k for k, a, b in _differences(reference["config"], run["config"]) if not allowed(k, a, b)]
+
+
 def check_repeats(runs: list[dict[str, Any]]) -> None:
     """Refuse runs that are not repeats of one experiment, naming the config keys that differ.
     Besides ``REPEAT_KEYS``, values inside each run's own output directory may differ."""
-    def own_path(value: Any, run: dict[str, Any]) -> bool:
-        out = run["config"].get("paths", {}).get("output_dir")
-        return isinstance(value, str) and bool(out) and value.startswith(out)
-
-    def allowed(key: str, a: Any, b: Any, run: dict[str, Any]) -> bool:
-        if any(key == k or key.startswith(k + ".") for k in REPEAT_KEYS):
-            return True
-        return own_path(a, runs[0]) and own_path(b, run)
-
     for i, run in enumerate(runs[1:], start=1):
-        differ = [k for k, a, b in _differences(runs[0]["config"], run["config"]) if not allowed(k, a, b, run)]
+        differ = differing_keys(runs[0], run)
         if differ:
             raise ValueError(f"run {i} is not a repeat of run 0: its config differs in {differ[:5]}; "
                              f"only {list(REPEAT_KEYS)} and paths inside each run's output directory "
@@ -82,9 +103,7 @@ def summarize(runs: list[dict[str, Any]], metric: str = "sentence_acc") -> dict[
     for s in sets:
         modes = [m for m in runs[0]["metrics"][s] if all(m in r["metrics"][s] for r in runs)]
         for m in modes:
-            values = [r["metrics"][s][m][metric] for r in runs]
-            std = statistics.stdev(values) if len(values) > 1 else math.nan
-            out.setdefault(s, {})[m] = Spread(statistics.fmean(values), std, len(values))
+            out.setdefault(s, {})[m] = Spread.of([r["metrics"][s][m][metric] for r in runs])
     return out
 
 

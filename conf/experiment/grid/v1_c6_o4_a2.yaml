@@ -1,0 +1,6 @@
+# @package _global_
+# Study grid: V1 C6 O4 A2 with joints; all else is the default experiment's.
+defaults:
+  - override /data: v1_c6_o4_a2
+
+experiment_name: v1_c6_o4_a2

@@ -1,0 +1,6 @@
+# @package _global_
+# Study grid: V2 C1 O4-X A4 with joints; all else is the default experiment's.
+defaults:
+  - override /data: v2_c1_o4_a4
+
+experiment_name: v2_c1_o4_a4

@@ -1,0 +1,6 @@
+# @package _global_
+# Study grid: V2 C1 O9-notX A2 with joints; all else is the default experiment's.
+defaults:
+  - override /data: v2_c1_o9_notx_a2
+
+experiment_name: v2_c1_o9_notx_a2

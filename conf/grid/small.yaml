@@ -1,0 +1,59 @@
+# @package _global_
+# The study's grid at the default experiment's scale: 30 experiments (conf/experiment/grid/)
+# x 3 training seeds, one command, resumable:
+#   python train.py -m grid=small
+#   python train.py -m grid=small 'experiment=grid/v1_c1_o4_a2,grid/nojoints_v1_c1_o4_a2' seed=0
+# Every run writes outputs/grid/<scale>/<experiment>/seed_<k>/ and copies its results.json to
+# experiments/results/<scale>/<experiment>/seed_<k>/ (committed); a run whose results.json is in
+# either place is skipped, one interrupted mid-training resumes from its last.ckpt.
+grid:
+  scale: small
+  # One run's folder, the same under outputs/ and under results_dir.
+  run: ${experiment_name}/seed_${seed}
+  # Where finished runs' results.json are copied (commit them: a fresh clone resumes too).
+  results_dir: experiments/results/${grid.scale}
+  # true: only generate the datasets and feature caches (cluster phase 1, experiments/README.md).
+  prepare_only: false
+
+hydra:
+  run:
+    dir: outputs/grid/${grid.scale}/${grid.run}
+  sweep:
+    dir: outputs/grid/${grid.scale}
+    subdir: ${grid.run}
+  sweeper:
+    # Experiment-major: a condition's three seeds run one after another. Overrides on the
+    # command line (experiment=..., seed=...) replace these lists.
+    params:
+      experiment: >-
+        grid/v1_c1_o4_a2,
+        grid/v1_c1_o4_a4,
+        grid/v1_c1_o9_notx_a2,
+        grid/v1_c1_o9_notx_a4,
+        grid/v1_c1_o9_x_a2,
+        grid/v1_c1_o9_x_a4,
+        grid/v1_c6_o4_a2,
+        grid/v1_c6_o4_a4,
+        grid/v1_c6_o9_notx_a2,
+        grid/v1_c6_o9_notx_a4,
+        grid/v2_c1_o4_a2,
+        grid/v2_c1_o4_a4,
+        grid/v2_c1_o9_notx_a2,
+        grid/v2_c1_o9_notx_a4,
+        grid/v2_c1_o9_x_a2,
+        grid/v2_c1_o9_x_a4,
+        grid/v2_c6_o4_a2,
+        grid/v2_c6_o4_a4,
+        grid/v2_c6_o9_notx_a2,
+        grid/v2_c6_o9_notx_a4,
+        grid/nojoints_v1_c1_o4_a2,
+        grid/nojoints_v1_c1_o4_a4,
+        grid/nojoints_v1_c1_o9_notx_a2,
+        grid/nojoints_v1_c1_o9_notx_a4,
+        grid/nojoints_v1_c1_o9_x_a2,
+        grid/nojoints_v1_c1_o9_x_a4,
+        grid/nojoints_v1_c6_o4_a2,
+        grid/nojoints_v1_c6_o4_a4,
+        grid/nojoints_v1_c6_o9_notx_a2,
+        grid/nojoints_v1_c6_o9_notx_a4
+      seed: 0,1,2

@@ -1,0 +1,23 @@
+# Lightning DDP: one process per GPU, gradients averaged (trainer=ddp trainer.devices=<GPUs>).
+# Under SLURM (hydra/launcher=slurm) srun starts one task per GPU, multiruns included. Without
+# it Lightning starts the other processes by rerunning the command line: single runs only, not
+# python train.py -m (experiments/README.md). Every process prepares the data and trains on
+# its share of every epoch, so:
+# - under SLURM, where all tasks start at once, generate datasets and feature caches first
+#   (experiments/README.md, phase 1); locally the first process has prepared them before it
+#   starts the others;
+# - data.batch_size is per GPU: the effective batch is devices x num_nodes x data.batch_size;
+# - pick devices that divide every split (study: 5000/2500/2000; 1, 2, 4 or 5 GPUs), or the
+#   DistributedSampler pads the final evaluation with repeated episodes;
+# - data.samples_per_epoch (small scale) is not kept: Lightning replaces the RandomSampler by
+#   a DistributedSampler (one pass per epoch); the study scale makes one pass anyway.
+defaults:
+  - default
+  - _self_
+
+accelerator: gpu
+strategy: ddp
+devices: 4
+num_nodes: 1
+sync_batchnorm: false   # no batch norm in the models
+use_distributed_sampler: true

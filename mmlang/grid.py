@@ -1,0 +1,120 @@
+"""The study's grid as resumable runs (``python train.py -m grid=small``, conf/grid/).
+
+Each (scale, experiment, seed) has a fixed output folder. A run whose results.json exists
+there, or in its committed copy under ``experiments/results/``, is skipped before any data
+work; a run interrupted mid-training resumes from its last checkpoint. Finished results are
+copied to the committed place, so a fresh clone resumes where the grid stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lightning.pytorch.utilities import rank_zero_only
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from mmlang.callbacks.report import RESULTS_FILE
+from mmlang.data.conditions import TRAIN, VAL
+from mmlang.metrics.repeats import differing_keys
+from mmlang.metrics.study_table import uses_joints
+from mmlang.training import ConfigError, resolved_config
+
+log = logging.getLogger(__name__)
+
+#: Prefix of the grid's experiments without joint input (``nojoints_v1_c1_o4_a2``).
+NO_JOINTS_PREFIX = "nojoints_"
+
+
+def grid_name(config: dict[str, Any]) -> str:
+    """The experiment name a grid run must have: its condition, prefixed for no joints."""
+    condition = config["data"]["condition"]["name"]
+    return condition if uses_joints(config) else NO_JOINTS_PREFIX + condition
+
+
+def monitored_value(metrics: dict[str, Any], monitor: str) -> float:
+    """The monitored metric as the final model reached it, read from results.json's metrics.
+
+    ``val/free_running/sentence_acc`` is ``metrics["val_final"]["free_running"]["sentence_acc"]``:
+    the value the study reports, computed after training, and the same whether the run just
+    trained or was skipped (the trainer's ``callback_metrics`` exist only in the first case).
+    """
+    stage, mode, metric = monitor.split("/", 2)
+    set_name = f"{stage}_final" if stage in (TRAIN, VAL) else stage
+    try:
+        return float(metrics[set_name][mode][metric])
+    except KeyError:
+        raise KeyError(f"the monitored metric {monitor!r} is not in the run's results (sets: {list(metrics)}); "
+                       f"it is read from {set_name}/{mode}/{metric}: keep callbacks.study_report, "
+                       f"data.report_training_sets=true and {mode!r} in model.test_modes") from None
+
+
+def finish_wandb() -> None:
+    """End the wandb run of this job, if one was started, so the next job of a multirun gets
+    its own instead of logging into this one."""
+    wandb = sys.modules.get("wandb")  # not imported: no run was started
+    if wandb is not None and wandb.run is not None:
+        wandb.finish()
+
+
+@dataclass(frozen=True)
+class GridRun:
+    """Where one grid run writes its results and where their committed copy lives."""
+
+    results: Path  # <output dir>/results.json
+    stored: Path  # <grid.results_dir>/<experiment>/seed_<k>/results.json
+    last_checkpoint: Path | None  # written by callbacks.best_checkpoint (save_last)
+
+    @classmethod
+    def of(cls, cfg: DictConfig) -> GridRun | None:
+        """The grid run ``cfg`` describes, or None when ``cfg`` selects no grid."""
+        if cfg.get("grid") is None:
+            return None
+        expected = grid_name(resolved_config(cfg))
+        if cfg.experiment_name != expected:
+            raise ConfigError(f"grid runs are named after their condition: experiment_name {cfg.experiment_name!r} "
+                              f"should be {expected!r}; pick a grid experiment, e.g. experiment=grid/{expected}")
+        checkpoints = OmegaConf.select(cfg, "callbacks.best_checkpoint.dirpath")
+        return cls(Path(cfg.paths.output_dir) / RESULTS_FILE, Path(cfg.grid.results_dir) / cfg.grid.run / RESULTS_FILE,
+                   Path(checkpoints) / "last.ckpt" if checkpoints else None)
+
+    def finished(self, cfg: DictConfig) -> dict[str, Any] | None:
+        """The results of this run if it has finished (stored copy first), else None.
+
+        Results made with another config are refused rather than reused: a changed grid
+        (say, more epochs) must not be filled with old numbers.
+        """
+        for path in (self.stored, self.results):
+            if path.is_file():
+                finished = json.loads(path.read_text())
+                differ = differing_keys(finished, {"config": resolved_config(cfg)})
+                if differ:
+                    raise ConfigError(f"{path} was made with another config (it differs in {differ[:5]}); "
+                                      "delete it to rerun this run, or set grid.results_dir and "
+                                      "hydra.sweep.dir elsewhere for a grid of this config")
+                if path == self.results:
+                    self.publish()
+                log.info("grid: %s is finished (%s), skipped", cfg.grid.run, path)
+                return finished
+        return None
+
+    def resume_if_interrupted(self, cfg: DictConfig) -> None:
+        """Continue from the last checkpoint of an earlier, unfinished attempt at this run."""
+        if cfg.ckpt_path is None and self.last_checkpoint is not None and self.last_checkpoint.is_file():
+            log.info("grid: %s resumes from %s", cfg.grid.run, self.last_checkpoint)
+            with open_dict(cfg):
+                cfg.ckpt_path = str(self.last_checkpoint)
+
+    @rank_zero_only
+    def publish(self) -> None:
+        """Copy the run's results.json to its committed place (whole or not at all)."""
+        self.stored.parent.mkdir(parents=True, exist_ok=True)
+        partial = self.stored.with_name(f".{self.stored.name}.{os.getpid()}")
+        shutil.copyfile(self.results, partial)
+        partial.replace(self.stored)

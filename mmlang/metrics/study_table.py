@@ -1,0 +1,276 @@
+"""The study's results table, rebuilt from the runs' results.json: grouped by condition and
+joint input, mean (sample std) over seeds, in the study's layout (V1/V2 x C1/C6 blocks, rows
+train/val/constant/generalization, columns O4-X, O9-notX, O9-X each with A2 and A4, and the
+no-joints block), as Markdown, CSV and LaTeX; plus two figures: generalization with and
+without joints, and generalization per held-out interaction.
+
+Only runs of one grid are tabulated together: their configs may differ in the condition, the
+joint input, the seed and where they ran, nothing else (``mmlang.metrics.repeats``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mmlang.metrics.repeats import Spread, differing_keys, load_runs, summarize
+from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
+
+#: The language mode the study reports (the network's own words fed back).
+MODE = "free_running"
+VISIBILITIES = ("v1", "v2")
+COLOUR_TABLES = ("c1", "c6")
+#: The object columns: (code in condition names, label). Under C1, O4 is exclusive by construction.
+OBJECT_COLUMNS = (("o4", "O4-X"), ("o9_notx", "O9-notX"), ("o9_x", "O9-X"))
+#: Table columns: (condition-name suffix, label), e.g. ("o9_notx_a4", "O9-notX A4").
+COLUMNS = tuple((f"{code}_{a}", f"{label} {a.upper()}") for code, label in OBJECT_COLUMNS for a in ("a2", "a4"))
+#: Table rows: (label, set name; {v} is the condition's visibility: V2 rows use the V2 test sets).
+ROWS = (("train", "train_final"), ("val", "val_final"), ("constant", "test_constant_{v}"),
+        ("generalization", "test_generalization_{v}"))
+GENERALIZATION = "test_generalization_{v}"
+#: Config keys in which the runs of one table may differ, besides those repeats may differ in.
+CONDITION_KEYS = ("data.condition.name", "data.condition.actions", "data.condition.colours",
+                  "data.condition.visible_objects", "model.encoders.joints")
+#: What a cell of a condition without any finished run shows (never a zero).
+MISSING = "missing"
+
+TABLE_FILES = ("study_table.md", "study_table.csv", "study_table.tex")
+FIGURE_FILES = ("generalization_joints.png", "generalization_interactions.png")
+
+
+def in_study(colours: str, column: str) -> bool:
+    """C6-O9-X is not part of the study: with six colours per object none is exclusive."""
+    return not (colours == "c6" and column.startswith("o9_x"))
+
+
+#: The study's 20 conditions (``conf/data/<name>.yaml``), in table order.
+STUDY_CONDITIONS = tuple(f"{v}_{c}_{column}" for v in VISIBILITIES for c in COLOUR_TABLES
+                         for column, _ in COLUMNS if in_study(c, column))
+
+
+def uses_joints(config: dict[str, Any]) -> bool:
+    """Whether a run's (resolved) config gives the network the joint vector."""
+    return config["model"]["encoders"].get("joints") is not None
+
+
+@dataclass(frozen=True)
+class Block:
+    """The table's rows for one visibility and colour table, with or without joints."""
+
+    visibility: str
+    colours: str
+    joints: bool
+
+    @property
+    def title(self) -> str:
+        return f"{self.visibility.upper()} {self.colours.upper()}" + ("" if self.joints else ", no joints")
+
+    def condition(self, column: str) -> str | None:
+        """The condition in ``column`` (a ``COLUMNS`` suffix); None where the study has none."""
+        return f"{self.visibility}_{self.colours}_{column}" if in_study(self.colours, column) else None
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One condition, with or without joints, summarised over its runs (seeds)."""
+
+    seeds: tuple[int, ...]
+    sets: dict[str, Spread]  # set name -> the table's metric over the runs
+    interactions: dict[str, Spread]  # held-out sentence -> its sentence accuracy on the generalization set
+    sentences: dict[str, int]  # set name -> sentences evaluated (n_sentences)
+
+
+@dataclass(frozen=True)
+class StudyTable:
+    """Every condition's cell, keyed by (condition, joints), and what the numbers are."""
+
+    cells: dict[tuple[str, bool], Cell]
+    metric: str
+    held_out: tuple[str, ...]  # the generalization set's sentences
+
+    def blocks(self) -> list[Block]:
+        """With joints: V1/V2 x C1/C6. Without: V1 (the study's ablation), and V2 if it was run."""
+        without = [v for v in VISIBILITIES if v == "v1" or any(not j and c.startswith(v) for c, j in self.cells)]
+        return ([Block(v, c, True) for v in VISIBILITIES for c in COLOUR_TABLES]
+                + [Block(v, c, False) for v in without for c in COLOUR_TABLES])
+
+    def spread(self, condition: str, joints: bool, set_name: str) -> Spread | None:
+        cell = self.cells.get((condition, joints))
+        return cell.sets.get(set_name.format(v=visibility(condition))) if cell else None
+
+    def rows(self) -> list[list[str]]:
+        """The table as text: a header, then per block its four sets and its seed counts."""
+        rows = [["block", "set", *(label for _, label in COLUMNS)]]
+        for block in self.blocks():
+            conditions = [block.condition(column) for column, _ in COLUMNS]
+            for i, (label, set_name) in enumerate(ROWS):
+                cells = [_mean_std(self.spread(c, block.joints, set_name)) if c else "" for c in conditions]
+                rows.append([block.title if i == 0 else "", label, *cells])
+            seeds = [str(len(self.cells[(c, block.joints)].seeds)) if (c, block.joints) in self.cells else "0" if c
+                     else "" for c in conditions]
+            rows.append(["", "seeds", *seeds])
+        return rows
+
+    def notes(self) -> list[str]:
+        """What the numbers are, how many sentences each set has, and what empty cells mean."""
+        sizes = ", ".join(f"{label} {self._sizes(set_name)}" for label, set_name in ROWS)
+        return [f"Free-running {self.metric} in %: mean (sample std) over seeds; 'seeds' rows: runs per condition.",
+                f"Sentences per set (n_sentences): {sizes}.",
+                "Empty: not part of the study (C6-O9-X; under C6 the O4-X columns hold C6-O4, whose colours "
+                f"are shared). {MISSING}: no finished run."]
+
+    def _sizes(self, set_name: str) -> str:
+        sizes = {n for (c, _), cell in self.cells.items() for s, n in cell.sentences.items()
+                 if s == set_name.format(v=visibility(c))}
+        return "/".join(map(str, sorted(sizes))) or "?"
+
+    def markdown(self) -> str:
+        header, *body = self.rows()
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join([f"**{row[0]}**" if row[0] else "", *row[1:]]) + " |" for row in body]
+        return "\n".join([*lines, "", *self.notes()]) + "\n"
+
+    def csv(self) -> str:
+        out = io.StringIO()
+        csv.writer(out, lineterminator="\n").writerows(self.rows())
+        return out.getvalue()
+
+    def latex(self) -> str:
+        """A booktabs tabular: object columns grouped over A2/A4, a rule between blocks."""
+        groups = " & ".join(rf"\multicolumn{{2}}{{c}}{{{label}}}" for _, label in OBJECT_COLUMNS)
+        lines = [r"\begin{tabular}{llcccccc}", r"\toprule", rf" & & {groups} \\",
+                 r"\cmidrule(lr){3-4} \cmidrule(lr){5-6} \cmidrule(lr){7-8}",
+                 r"block & set & A2 & A4 & A2 & A4 & A2 & A4 \\"]
+        for row in self.rows()[1:]:
+            if row[0]:
+                lines.append(r"\midrule")
+            lines.append(" & ".join(map(_latex, row)) + r" \\")
+        lines += [r"\bottomrule", *(rf"\multicolumn{{8}}{{l}}{{\footnotesize {_latex(n)}}} \\" for n in self.notes()),
+                  r"\end{tabular}"]
+        return "\n".join(lines) + "\n"
+
+    def plot_joints(self, path: str | Path) -> Path:
+        """Generalization accuracy per condition, with and without joints (error bars: std)."""
+        series = {}
+        for joints, name in ((True, "with joints"), (False, "without joints")):
+            expected = {b.condition(column) for b in self.blocks() if b.joints == joints for column, _ in COLUMNS}
+            spreads = [self.spread(c, joints, GENERALIZATION) for c in STUDY_CONDITIONS]
+            series[name] = BarSeries(
+                [s.mean if s else math.nan for s in spreads],
+                [s.percent() if s else MISSING if c in expected else "" for c, s in zip(STUDY_CONDITIONS, spreads)],
+                [0.0 if s is None or math.isnan(s.std) else s.std for s in spreads])
+        labels = [f"{v.upper()} {c.upper()}\n{dict(COLUMNS)[column]}"
+                  for v, c, column in (condition.split("_", 2) for condition in STUDY_CONDITIONS)]
+        return grouped_accuracy_bars(path, labels, series, f"generalization {self.metric} (mean ± std)")
+
+    def plot_interactions(self, path: str | Path) -> Path:
+        """Sentence accuracy on each held-out interaction, per condition (mean ± std)."""
+        rows, values, texts = [], [], []
+        for block in self.blocks():
+            for column, label in COLUMNS:
+                condition = block.condition(column)
+                if condition is None:
+                    continue
+                cell = self.cells.get((condition, block.joints))
+                spreads = [cell.interactions.get(s) if cell else None for s in self.held_out]
+                rows.append(f"{block.visibility.upper()} {block.colours.upper()} {label}"
+                            + ("" if block.joints else ", no joints"))
+                values.append([s.mean if s else math.nan for s in spreads])
+                texts.append([s.percent() if s else MISSING for s in spreads])
+        return accuracy_heatmap(path, rows, list(self.held_out), values, texts,
+                                "generalization test set: sentence accuracy per held-out interaction (% mean ± std)")
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """The three tables and the two figures into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        for name, text in zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex())):
+            (out / name).write_text(text)
+        self.plot_joints(out / FIGURE_FILES[0])
+        self.plot_interactions(out / FIGURE_FILES[1])
+        return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
+
+
+def visibility(condition: str) -> str:
+    """``v1`` or ``v2``: the first code of a condition's name."""
+    return condition.split("_", 1)[0]
+
+
+def result_files(paths: Iterable[str | Path]) -> list[Path]:
+    """Every results.json under the given folders (searched recursively), and the given files."""
+    files: list[Path] = []
+    for path in map(Path, paths):
+        found = sorted(path.rglob("results.json")) if path.is_dir() else [path]
+        if not found:
+            raise FileNotFoundError(f"no results.json under {path}: pass folders of finished runs, "
+                                    "e.g. experiments/results/small")
+        files += found
+    if not files:
+        raise ValueError("no runs given: pass folders of finished runs, e.g. experiments/results/small")
+    return files
+
+
+def build_table(paths: Iterable[str | Path], metric: str = "sentence_acc") -> StudyTable:
+    """The table of every run under ``paths``; refuses runs of different grids (another scale,
+    model or schedule), runs of conditions outside the study, and a seed given twice."""
+    files = result_files(paths)
+    runs = load_runs(files)
+    for file, run in zip(files[1:], runs[1:]):
+        differ = differing_keys(runs[0], run, CONDITION_KEYS)
+        if differ:
+            raise ValueError(f"{file} is not a run of the same grid as {files[0]}: their configs differ in "
+                             f"{differ[:5]}; one table holds runs that differ only in condition, joint input, seed "
+                             "and places (pass one scale's runs, e.g. experiments/results/small)")
+    groups: dict[tuple[str, bool], list[tuple[Path, dict[str, Any]]]] = {}
+    for file, run in zip(files, runs):
+        condition = run["config"]["data"]["condition"]["name"]
+        if condition not in STUDY_CONDITIONS:
+            raise ValueError(f"{file}: condition {condition!r} is not one of the study's ({', '.join(STUDY_CONDITIONS)})")
+        groups.setdefault((condition, uses_joints(run["config"])), []).append((file, run))
+    held_out = tuple(" ".join(i) for i in runs[0]["config"]["data"]["condition"]["held_out"])
+    cells = {key: _cell(key, members, metric, held_out) for key, members in groups.items()}
+    return StudyTable(cells, metric, held_out)
+
+
+def _cell(key: tuple[str, bool], members: list[tuple[Path, dict[str, Any]]], metric: str,
+          held_out: tuple[str, ...]) -> Cell:
+    condition, joints = key
+    by_seed: dict[int, Path] = {}
+    for file, run in members:
+        seed = run["config"]["seed"]
+        if seed in by_seed:
+            raise ValueError(f"{file} and {by_seed[seed]} are both seed {seed} of {condition} "
+                             f"({'with' if joints else 'without'} joints): pass each run once "
+                             "(e.g. experiments/results/small or outputs/grid/small, not both)")
+        by_seed[seed] = file
+    runs = [run for _, run in members]
+    sets = {s: modes[MODE] for s, modes in summarize(runs, metric).items() if MODE in modes}
+    generalization = [r["metrics"].get(GENERALIZATION.format(v=visibility(condition)), {}).get(MODE, {}) for r in runs]
+    interactions = {}
+    for sentence in held_out:
+        values = [m[key] for m in generalization if (key := "interaction_acc/" + sentence.replace(" ", "_")) in m]
+        if values:
+            interactions[sentence] = Spread.of(values)
+    sentences = {s: int(runs[0]["metrics"][s][MODE]["n_sentences"]) for s in sets
+                 if "n_sentences" in runs[0]["metrics"][s][MODE]}
+    return Cell(tuple(sorted(by_seed)), sets, interactions, sentences)
+
+
+def _mean_std(spread: Spread | None) -> str:
+    """The study's cell format in percent: ``mean (std)``; the mean alone for a single run."""
+    if spread is None:
+        return MISSING
+    if math.isnan(spread.std):
+        return f"{100 * spread.mean:.1f}"
+    return f"{100 * spread.mean:.1f} ({100 * spread.std:.1f})"
+
+
+def _latex(text: str) -> str:
+    for char in "&%_#":
+        text = text.replace(char, "\\" + char)
+    return text

@@ -1,0 +1,272 @@
+"""The study's grid: every grid config composes (and changes nothing but the condition and the
+joint input), the table tool gets means, stds and the study's layout right on fabricated
+results, and a real two-condition sweep runs through the table, skipping what is finished and
+resuming what was interrupted when started again."""
+
+from __future__ import annotations
+
+import copy
+import csv
+import io
+import json
+import runpy
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+from test_training import CONF, compose_run, data_dir  # noqa: F401 (data_dir: the session's dataset cache)
+
+from mmlang.grid import finish_wandb
+from mmlang.metrics.study_table import MISSING, STUDY_CONDITIONS, build_table
+from mmlang.training import resolved_config
+
+ROOT = CONF.parent
+GRID = sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml"))
+
+
+def composed(*overrides: str) -> DictConfig:
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose("train", overrides=list(overrides), return_hydra_config=True)
+
+
+def unresolved(cfg: DictConfig, *without: str) -> dict:
+    return {k: v for k, v in OmegaConf.to_container(cfg, resolve=False).items() if k not in ("hydra", *without)}
+
+
+# --------------------------------------------------------------------------- configs
+
+
+def test_grid_is_the_study_table_and_the_sweep_runs_all_of_it() -> None:
+    assert len(GRID) == 30
+    assert sorted(g for g in GRID if not g.startswith("nojoints_")) == sorted(STUDY_CONDITIONS)
+    assert sorted(g.removeprefix("nojoints_") for g in GRID if g.startswith("nojoints_")) == \
+        [c for c in sorted(STUDY_CONDITIONS) if c.startswith("v1_")]
+    assert all((CONF / "data" / f"{c}.yaml").is_file() for c in STUDY_CONDITIONS)
+    sweep = composed("grid=small").hydra.sweeper.params
+    assert sorted(e.strip() for e in sweep.experiment.split(",")) == sorted(f"grid/{g}" for g in GRID)
+    assert sweep.seed == "0,1,2"
+
+
+@pytest.fixture(scope="module")
+def default_experiment() -> dict:
+    return unresolved(composed(), "experiment_name")
+
+
+@pytest.mark.parametrize("experiment", GRID)
+def test_every_grid_experiment_is_the_default_experiment_on_its_condition(experiment: str,
+                                                                         default_experiment: dict) -> None:
+    """Only the condition (and for nojoints_* the joint input) differs from the default
+    experiment, so the grid runs whatever the default experiment is."""
+    grid = composed(f"experiment=grid/{experiment}", "grid=small")
+    assert grid.experiment_name == experiment
+    assert grid.hydra.sweep.dir == "outputs/grid/small" and grid.hydra.sweep.subdir == f"{experiment}/seed_0"
+    ours, default = unresolved(grid, "grid", "experiment_name"), copy.deepcopy(default_experiment)
+    assert ours["data"].pop("condition")["name"] == experiment.removeprefix("nojoints_")
+    default["data"].pop("condition")
+    joints, default_joints = ours["model"]["encoders"].pop("joints"), default["model"]["encoders"].pop("joints")
+    assert joints == (None if experiment.startswith("nojoints_") else default_joints) and default_joints
+    assert ours == default
+
+
+@pytest.mark.parametrize("experiment", ["v2_c1_o9_x_a4", "nojoints_v1_c6_o4_a2"])
+def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str) -> None:
+    condition = experiment.removeprefix("nojoints_")
+    study = composed("grid=study", f"experiment=grid/{experiment}", "seed=2")
+    plain = composed("experiment=study", f"data={condition}", "seed=2",
+                     *(["model.encoders.joints=null"] if condition != experiment else []))
+    assert unresolved(study, "grid", "experiment_name") == unresolved(plain, "experiment_name")
+    assert study.experiment_name == experiment and study.grid.results_dir == "experiments/results/study"
+    assert dict(study.data.episodes) == {"train": 5000, "val": 2500, "test": 2000}
+    assert dict(study.data.image) == {"width": 398, "height": 224}
+    assert study.hydra.runtime.choices["model/encoders/vision"] == "vgg16"
+    assert study.hydra.sweep.subdir == f"{experiment}/seed_2"
+
+
+def test_slurm_launcher_and_ddp_trainer_compose() -> None:
+    cfg = composed("grid=study", "experiment=grid/v2_c6_o9_notx_a4", "hydra/launcher=slurm", "trainer=ddp",
+                   "hydra.launcher.partition=gpu")
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher") and launcher.partition == "gpu"
+    assert launcher.gpus_per_node == launcher.tasks_per_node == cfg.trainer.devices == 4  # one task per GPU
+    assert instantiate(launcher) is not None
+    trainer = instantiate(cfg.trainer, accelerator="cpu", default_root_dir=None, logger=False)
+    assert type(trainer.strategy).__name__ == "DDPStrategy" and trainer.num_devices == 4
+    single = composed("grid=study", "experiment=grid/v1_c1_o4_a2", "hydra/launcher=slurm").hydra.launcher
+    assert single.gpus_per_node == single.tasks_per_node == 1
+    with initialize_config_dir(str(CONF), version_base="1.3"):  # generation jobs have no trainer
+        generation = compose("generate", ["hydra/launcher=slurm"], return_hydra_config=True).hydra.launcher
+    assert generation.gpus_per_node == generation.tasks_per_node == generation.nodes == 1
+
+
+# --------------------------------------------------------------------------- the table
+
+SET_OFFSETS = {"train_final": 0.3, "val_final": 0.2, "test_constant_v1": 0.1, "test_generalization_v1": 0.0,
+               "test_constant_v2": -0.1, "test_generalization_v2": -0.2}
+SIZES = {"train_final": 480, "val_final": 60}
+
+
+def fabricate_run(root: Path, experiment: str, seed: int, accuracy: float, *overrides: str) -> Path:
+    """A results.json as a grid run writes it: the real resolved config of the grid experiment,
+    fabricated metrics (each set ``accuracy`` + its offset; per held-out interaction k/4)."""
+    out = root / experiment / f"seed_{seed}"
+    cfg = compose_run(out, Path("data"), f"experiment=grid/{experiment}", "grid=small", f"seed={seed}", *overrides)
+    interactions = {"interaction_acc/" + " ".join(i).replace(" ", "_"): k / 4
+                    for k, i in enumerate(cfg.data.condition.held_out)}
+    metrics = {s: {"free_running": {"sentence_acc": accuracy + offset, "n_sentences": SIZES.get(s, 40),
+                                    **(interactions if "generalization" in s else {})}}
+               for s, offset in SET_OFFSETS.items()}
+    out.mkdir(parents=True)
+    (out / "results.json").write_text(json.dumps({"metrics": metrics, "config": resolved_config(cfg)}))
+    return out
+
+
+@pytest.fixture(scope="module")
+def fabricated(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Three seeds of V1-C1-O4-X-A2, two without joints, one of V2-C6-O9-notX-A4."""
+    root = tmp_path_factory.mktemp("fabricated")
+    for seed in range(3):
+        fabricate_run(root, "v1_c1_o4_a2", seed, 0.5 + 0.1 * seed)
+    for seed, accuracy in [(0, 0.2), (1, 0.4)]:
+        fabricate_run(root, "nojoints_v1_c1_o4_a2", seed, accuracy)
+    fabricate_run(root, "v2_c6_o9_notx_a4", 0, 0.6)
+    return root
+
+
+def block(rows: list[list[str]], title: str) -> dict[str, dict[str, str]]:
+    """{set label: {column label: cell}} of one block of the table's rows."""
+    labels = rows[0][2:]
+    start = next(i for i, row in enumerate(rows) if row[0] == title)
+    return {row[1]: dict(zip(labels, row[2:])) for row in rows[start:start + 5]}
+
+
+def test_table_means_stds_and_layout(fabricated: Path, tmp_path: Path) -> None:
+    table = build_table([fabricated])
+    rows = table.rows()
+    assert rows[0] == ["block", "set", "O4-X A2", "O4-X A4", "O9-notX A2", "O9-notX A4", "O9-X A2", "O9-X A4"]
+    assert [r[0] for r in rows if r[0]][1:] == ["V1 C1", "V1 C6", "V2 C1", "V2 C6", "V1 C1, no joints",
+                                                "V1 C6, no joints"]
+    v1c1 = block(rows, "V1 C1")
+    assert [v1c1[s]["O4-X A2"] for s in ("train", "val", "constant", "generalization", "seeds")] == \
+        ["90.0 (10.0)", "80.0 (10.0)", "70.0 (10.0)", "60.0 (10.0)", "3"]  # 0.5, 0.6, 0.7 + offsets
+    assert v1c1["generalization"]["O4-X A4"] == MISSING and v1c1["seeds"]["O9-X A4"] == "0"
+    no_joints = block(rows, "V1 C1, no joints")
+    assert no_joints["generalization"]["O4-X A2"] == "30.0 (14.1)" and no_joints["seeds"]["O4-X A2"] == "2"
+    v2c6 = block(rows, "V2 C6")  # V2 rows read the V2 test sets; a single run has no std
+    assert [v2c6[s]["O9-notX A4"] for s in ("train", "val", "constant", "generalization", "seeds")] == \
+        ["90.0", "80.0", "50.0", "40.0", "1"]
+    assert v2c6["train"]["O9-X A2"] == "" and block(rows, "V1 C6")["seeds"]["O9-X A4"] == ""  # not in the study
+    cell = table.cells[("v1_c1_o4_a2", True)]
+    assert cell.seeds == (0, 1, 2)
+    assert [cell.interactions[s].mean for s in table.held_out] == pytest.approx([0, 0.25, 0.5, 0.75])
+
+    written = table.write(tmp_path / "table")
+    markdown, table_csv, latex = (p.read_text() for p in written[:3])
+    assert "| **V1 C1** | train | 90.0 (10.0) | missing |" in markdown
+    assert "Sentences per set (n_sentences): train 480, val 60, constant 40, generalization 40." in markdown
+    assert list(csv.reader(io.StringIO(table_csv))) == rows
+    assert r"\multicolumn{2}{c}{O4-X}" in latex and r"V1 C1 & train & 90.0 (10.0) & missing" in latex
+    assert all(p.stat().st_size > 0 for p in written[3:])
+
+
+def test_table_refuses_other_grids_and_repeated_seeds(fabricated: Path, tmp_path: Path) -> None:
+    other = tmp_path / "other"
+    fabricate_run(other, "v1_c1_o4_a4", 0, 0.5, "data.episodes.train=5000")
+    with pytest.raises(ValueError, match=r"not a run of the same grid.*data\.episodes\.train"):
+        build_table([fabricated, other])
+    again = tmp_path / "again"
+    shutil.copytree(fabricated / "v1_c1_o4_a2" / "seed_1", again / "seed_1")
+    with pytest.raises(ValueError, match="both seed 1 of v1_c1_o4_a2"):
+        build_table([fabricated, again])
+
+
+# --------------------------------------------------------------------------- real sweeps
+
+SWEEP = ["-m", "grid=small", "experiment=grid/v1_c6_o4_a4,grid/nojoints_v1_c6_o4_a4", "seed=0", "scale=tiny",
+         "data.episodes.train=8", "data.episodes.val=4", "data.generation_workers=1", "trainer.max_epochs=1",
+         "+trainer.enable_progress_bar=false"]
+EXPERIMENTS = ("v1_c6_o4_a4", "nojoints_v1_c6_o4_a4")
+
+
+def train_cli(*args: str) -> None:
+    """``python train.py <args>``, run in this process (the test session's imports are reused)."""
+    argv = sys.argv
+    sys.argv = [str(ROOT / "train.py"), *args]
+    try:
+        runpy.run_path(str(ROOT / "train.py"), run_name="__main__")
+    finally:
+        sys.argv = argv
+
+
+@pytest.fixture
+def in_clone(tmp_path: Path, data_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A working directory standing in for a clone (outputs/, experiments/results/ land in
+    it); datasets come from the session's cache."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MMLANG_DATA_DIR", str(data_dir))
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    return tmp_path
+
+
+def outputs(clone: Path) -> dict[str, Path]:
+    return {e: clone / "outputs/grid/small" / e / "seed_0" for e in EXPERIMENTS}
+
+
+def stored(clone: Path) -> dict[str, Path]:
+    return {e: clone / "experiments/results/small" / e / "seed_0/results.json" for e in EXPERIMENTS}
+
+
+def test_two_condition_sweep_runs_into_the_table_and_skips_finished_runs(in_clone: Path) -> None:
+    train_cli(*SWEEP, "logger=csv")
+    runs, copies = outputs(in_clone), stored(in_clone)
+    assert all(copies[e].read_bytes() == (runs[e] / "results.json").read_bytes() for e in EXPERIMENTS)
+
+    table = build_table([in_clone / "experiments/results/small"])
+    assert set(table.cells) == {("v1_c6_o4_a4", True), ("v1_c6_o4_a4", False)}
+    for title in ("V1 C6", "V1 C6, no joints"):
+        cells = block(table.rows(), title)
+        assert cells["seeds"]["O4-X A4"] == "1" and cells["generalization"]["O4-X A4"] != MISSING
+        assert cells["generalization"]["O4-X A2"] == MISSING
+    assert all(p.is_file() for p in table.write(in_clone / "table"))
+
+    # Restarted: finished runs are skipped, a missing committed copy is made again.
+    results = {e: (runs[e] / "results.json").stat().st_mtime_ns for e in EXPERIMENTS}
+    copies["nojoints_v1_c6_o4_a4"].unlink()
+    train_cli(*SWEEP, "logger=csv")
+    assert {e: (runs[e] / "results.json").stat().st_mtime_ns for e in EXPERIMENTS} == results
+    assert all([p.name for p in (runs[e] / "csv").iterdir()] == ["version_0"] for e in EXPERIMENTS)  # no training
+    assert copies["nojoints_v1_c6_o4_a4"].read_bytes() == (runs["nojoints_v1_c6_o4_a4"] / "results.json").read_bytes()
+
+    # A fresh clone with the committed copies only: nothing trains again either.
+    shutil.rmtree(in_clone / "outputs")
+    train_cli(*SWEEP, "logger=csv")
+    for e in EXPERIMENTS:
+        assert "is finished" in (runs[e] / "train.log").read_text()
+        assert not (runs[e] / "csv").exists() and not (runs[e] / "checkpoints").exists()  # no training
+
+
+def test_finish_wandb_ends_the_active_run(tmp_path: Path) -> None:
+    import wandb
+
+    wandb.init(mode="offline", dir=str(tmp_path), project="mmlang-test")
+    finish_wandb()
+    assert wandb.run is None
+    finish_wandb()  # no run: nothing to do
+
+
+@pytest.mark.slow
+def test_each_run_has_its_own_wandb_run_and_an_interrupted_one_resumes(in_clone: Path) -> None:
+    train_cli(*SWEEP)  # the default logger: wandb (offline) and CSV
+    runs, copies = outputs(in_clone), stored(in_clone)
+    assert all(len(list((runs[e] / "wandb").glob("offline-run-*"))) == 1 for e in EXPERIMENTS)
+    finished = copies["v1_c6_o4_a4"].stat().st_mtime_ns
+    copies["nojoints_v1_c6_o4_a4"].unlink()  # interrupted after its last checkpoint, before results
+    (runs["nojoints_v1_c6_o4_a4"] / "results.json").unlink()
+    train_cli(*SWEEP)
+    assert copies["v1_c6_o4_a4"].stat().st_mtime_ns == finished
+    assert [p.name for p in (runs["v1_c6_o4_a4"] / "csv").iterdir()] == ["version_0"]  # no second training
+    assert "resumes from" in (runs["nojoints_v1_c6_o4_a4"] / "train.log").read_text()
+    assert copies["nojoints_v1_c6_o4_a4"].is_file()
