@@ -1,4 +1,4 @@
-# The default experiment: V1-C6-O4-A4 at a small scale with the CPU conv encoder, end to end
+# The default experiment: V1-C6-O4-A4 at a small scale with frozen EfficientNet-Lite0 features, end to end
 # on a 2-core machine (data generated on first use, training, all four test sets).
 # Pick another with experiment=<name> (conf/experiment/), or override any group or value.
 defaults:

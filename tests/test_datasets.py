@@ -68,18 +68,18 @@ def test_interrupted_generation_resumes_to_the_same_dataset(reference, tmp_path:
     spec, root = reference
     real_render, calls = generation._render, []
 
-    def interrupted(episode):
+    def interrupted(task):
         if len(calls) == 3:
             raise KeyboardInterrupt  # what Ctrl-C raises mid-run
-        calls.append(episode.index)
-        return real_render(episode)
+        calls.append(task.episode.index)
+        return real_render(task)
 
     monkeypatch.setattr(generation, "_render", interrupted)
     with pytest.raises(KeyboardInterrupt):
         generation.generate(spec, tmp_path, workers=1, progress=False)
     with pytest.raises(DatasetError, match="incomplete"):
         load_split(spec, tmp_path)
-    monkeypatch.setattr(generation, "_render", lambda e: calls.append(e.index) or real_render(e))
+    monkeypatch.setattr(generation, "_render", lambda task: calls.append(task.episode.index) or real_render(task))
     generation.generate(spec, tmp_path, workers=1, progress=False)
     assert len(calls) == 6  # 3 before the interruption, the other 3 after: nothing redone
     assert _same(load_split(spec, root), load_split(spec, tmp_path))

@@ -22,6 +22,7 @@ from mmlang.models import FusionLSTM, LSTMCore, RecurrentCore, SlotCurriculum, m
 from mmlang.models.curriculum import MASK_NEURON_INDEX, MASK_NEURON_SLOTS
 from mmlang.models.encoders import (
     ConvEncoder,
+    FrozenVisionEncoder,
     JointEncoder,
     LanguageEncoder,
 )
@@ -280,7 +281,8 @@ def test_hydra_config_composes_and_swaps_encoders() -> None:
         cfg = compose(overrides=["+model=fusion_lstm"])
         model = instantiate(cfg.model)
         assert list(model.encoders) == ["vision", "joints", "language"]
-        assert isinstance(model.encoders["vision"], ConvEncoder)
+        assert isinstance(model.encoders["vision"], FrozenVisionEncoder)  # the default: EfficientNet-Lite0
+        assert model.encoders["vision"].backbone.feature_size == 112 * (3 * 4 + 1)
         assert model.in_features == 62 and model.core.lstm.hidden_size == 256
         optimizers = model.configure_optimizers()
         assert optimizers["optimizer"].param_groups[0]["lr"] == 1e-3
@@ -288,12 +290,12 @@ def test_hydra_config_composes_and_swaps_encoders() -> None:
         assert scheduler["monitor"] == "val/free_running/sentence_acc"
         assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
 
-        overrides = ["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=efficientnet_lite0"]
-        model = instantiate(compose(overrides=overrides).model)
-        assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
-        assert model.encoders["vision"].in_keys == ("vision_features",)  # cached: reads precomputed features
-        assert model.batch_keys == ["vision_features", "word", "mask", "interaction"]
+        assert model.batch_keys == ["vision_features", "joints", "word", "mask", "interaction"]  # cached features
         assert list(model.cached_features()) == ["vision_features"]
+        model = instantiate(compose(overrides=["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=conv"]).model)
+        assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
+        assert isinstance(model.encoders["vision"], ConvEncoder) and model.batch_keys == ["pixels", "word", "mask", "interaction"]
+        assert model.cached_features() == {}
 
 
 def test_custom_core_plugs_in_through_config() -> None:

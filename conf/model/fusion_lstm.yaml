@@ -1,12 +1,13 @@
 # The study's fusion network (mmlang.models.fusion.FusionLSTM).
 # Encoders are a dict: their outputs are concatenated in this order and the LSTM's input size
 # is computed from them. Examples:
-#   model/encoders/vision=vgg16            (frozen VGG-16 on cached features; default: conv)
+#   model/encoders/vision=conv             (a small CNN trained end to end; default: frozen EfficientNet-Lite0)
+#   model/encoders/vision=vgg16            (the study's frozen VGG-16, on cached features)
 #   ~model.encoders.joints                 (the no-joints ablation)
 #   model.core.hidden_size=128
 #   model.core._target_=my_module.GRUCore  (any mmlang.models.RecurrentCore subclass)
 defaults:
-  - encoders/vision: conv
+  - encoders/vision: efficientnet_lite0
   - _self_
 
 _target_: mmlang.models.FusionLSTM
