@@ -33,17 +33,20 @@ from mmlang.models.encoders.efficientnet_lite import efficientnet_lite0_weights_
 MILITARY_UNIFORM = 652  # ImageNet class of matplotlib's sample photo of Grace Hopper in uniform
 
 
-def random_state_file(directory: Path, arch: str) -> Path:
-    """A torchvision ``arch`` state dict with random weights: the local-file loading path."""
+def random_state_file(directory: Path, arch: str, prefix: str = "") -> Path:
+    """A torchvision ``arch`` state dict with random weights (only the keys under ``prefix``):
+    the local-file loading path."""
     path = directory / f"{arch}_random.pth"
-    torch.save(torchvision.models.get_model(arch, weights=None).state_dict(), path)
+    state = torchvision.models.get_model(arch, weights=None).state_dict()
+    torch.save({k: v for k, v in state.items() if k.startswith(prefix)}, path)
     return path
 
 
 @pytest.fixture(scope="module")
 def weight_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     directory = tmp_path_factory.mktemp("weights")
-    return {arch: random_state_file(directory, arch) for arch in ("vgg16", "resnet18")}
+    return {"vgg16": random_state_file(directory, "vgg16", "features."),  # VGG-16 reads only these
+            "resnet18": random_state_file(directory, "resnet18")}
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,8 @@ profile: where a recorded frame's time goes (cProfile over generating a split wi
     physics substeps, IK solves, drive updates, rendering, readback, scene building, writing
     to the memory-mapped split, and the Python overhead that is left.
 training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
-    same model, loader and batches (same seed, no validation).
+    same model, loader and batches (same seed, no validation), with the conv encoder on pixels
+    and with the default frozen backbone on its cached features.
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
 """
 
@@ -158,55 +159,66 @@ def bench_profile(size: tuple[int, int], episodes: int) -> dict:
 
 
 def bench_training(episodes: int, epochs: int = 2) -> dict:
+    """Training frames/s of the conv encoder (on pixels) and of the default frozen backbone (on
+    cached features), each in Lightning and in a plain loop over the same model and batches."""
     import lightning as L
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
     from torch.nn import functional as F
 
     from mmlang.data.conditions import TRAIN, Condition
     from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
+    from mmlang.data.features import compute_features, load_features
     from mmlang.data.generate import generate
     from mmlang.data.storage import SplitSpec, load_split, world_from_config
     from mmlang.models import FusionLSTM
     from mmlang.models.curriculum import mask_words
-    from mmlang.models.encoders import ConvEncoder, JointEncoder, LanguageEncoder
 
     condition = Condition(name="bench", actions=["pushed left", "pushed right"], visible_objects=1,
                           colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
     spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(128, 72))
     root = Path("data")
-    generate(spec, root, progress=True)
-    dataset = EpisodeDataset(load_split(spec, root), ["pixels", "joints", "word", "mask", "interaction", "length"])
-    loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
-    n_frames = int(dataset.td["mask"].sum()) * epochs
+    path = generate(spec, root, progress=True)
+    conf = str(Path(__file__).resolve().parents[1] / "conf")
+    result = {"benchmark": "training", "episodes": episodes, "epochs": epochs}
+    for vision in ("conv", "efficientnet_lite0"):
+        with initialize_config_dir(conf, version_base="1.3"):
+            model_cfg = compose("train", overrides=[f"model/encoders/vision={vision}"]).model
 
-    def model() -> FusionLSTM:
-        torch.manual_seed(0)
-        return FusionLSTM({"vision": ConvEncoder(), "joints": JointEncoder(), "language": LanguageEncoder()},
-                          scheduler=None)
+        def model() -> FusionLSTM:
+            torch.manual_seed(0)
+            return instantiate(model_cfg, _convert_="all", scheduler=None)
 
-    lightning_model = model()
-    trainer = L.Trainer(max_epochs=epochs, accelerator="cpu", logger=False, enable_checkpointing=False,
-                        enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
-    start = time.perf_counter()
-    trainer.fit(lightning_model, train_dataloaders=loader)
-    lightning_fps = n_frames / (time.perf_counter() - start)
+        td = load_split(spec, root)
+        for key, extractor in model().cached_features().items():
+            compute_features(path, extractor)
+            td = td.clone(recurse=False).update({key: load_features(path, extractor)})
+        dataset = EpisodeDataset(td, [*model().batch_keys, "length"])
+        loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
+        n_frames = int(dataset.td["mask"].sum()) * epochs
+        trainer = L.Trainer(max_epochs=epochs, accelerator="cpu", logger=False, enable_checkpointing=False,
+                            enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
+        start = time.perf_counter()
+        trainer.fit(model(), train_dataloaders=loader)
+        lightning_fps = n_frames / (time.perf_counter() - start)
 
-    plain = model()
-    optimizer = torch.optim.Adam(plain.parameters(), lr=1e-3)
-    plain.train()
-    start = time.perf_counter()
-    for _ in range(epochs):
-        for batch in loader:
-            slot_mask = plain.curriculum.draw(batch.shape[0], plain.device)
-            logits = plain(batch, "teacher_forced", slot_mask)
-            mask = batch["mask"]
-            loss = F.cross_entropy(logits[mask], mask_words(batch["word"], slot_mask)[mask])
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-    plain_fps = n_frames / (time.perf_counter() - start)
-    return {"benchmark": "training", "episodes": episodes, "epochs": epochs, "frames": n_frames,
-            "lightning_frames_per_s": lightning_fps, "plain_frames_per_s": plain_fps,
-            "ratio": lightning_fps / plain_fps}
+        plain = model()
+        optimizer = torch.optim.Adam([p for p in plain.parameters() if p.requires_grad], lr=1e-3)
+        plain.train()
+        start = time.perf_counter()
+        for _ in range(epochs):
+            for batch in loader:
+                slot_mask = plain.curriculum.draw(batch.shape[0], plain.device)
+                logits = plain(batch, "teacher_forced", slot_mask)
+                mask = batch["mask"]
+                loss = F.cross_entropy(logits[mask], mask_words(batch["word"], slot_mask)[mask])
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+        plain_fps = n_frames / (time.perf_counter() - start)
+        result.update({f"{vision}_lightning_frames_per_s": lightning_fps, f"{vision}_plain_frames_per_s": plain_fps,
+                       f"{vision}_ratio": lightning_fps / plain_fps})
+    return result
 
 
 def main() -> None:

@@ -57,6 +57,7 @@ def _start_worker(renderer_threads: int | None = None) -> None:
     thread each lets one worker's rendering overlap another's physics."""
     if renderer_threads is not None:
         os.environ["LP_NUM_THREADS"] = str(renderer_threads)  # lavapipe reads it when its device starts
+        torch.set_num_threads(1)  # the env's small tensor ops gain nothing from more, and would compete
 
 
 @functools.cache

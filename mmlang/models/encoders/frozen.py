@@ -80,10 +80,6 @@ def _weights_enum(arch: str, weights: str | None) -> Any:
         raise ValueError(f"unknown {arch} weights {weights!r}; valid: {', '.join(w.name for w in enums)}") from None
 
 
-def _torchvision_weights_id(arch: str, weights: str | None, weights_path: str | Path | None) -> str:
-    return file_identity(weights_path) if weights_path is not None else f"torchvision:{arch}:{weights}"
-
-
 class FrozenBackbone(nn.Module, ABC):
     """A frozen ImageNet network read out at ``layers`` with ``pool``: ``[..., H, W, 3]`` uint8
     frames -> ``[..., feature_size]`` float features.
@@ -167,30 +163,34 @@ def _frozen(module: nn.Module) -> nn.Module:
     return module.requires_grad_(False).eval()
 
 
-class VGG16Features(FrozenBackbone):
-    """The study's VGG-16 (torchvision ``IMAGENET1K_V1``): ``stride16`` = conv5_3 (512 channels),
-    ``final`` = after the last max pool (stride 32). The study's read-out is ``final`` pooled to
-    a 7x7 ``grid``: 25088 values."""
+class TorchvisionBackbone(FrozenBackbone):
+    """A torchvision ImageNet network: weights by torchvision's name (``weights``, downloaded
+    once) or from a local state dict file (``weights_path``)."""
 
-    LAYERS = {"stride16": 512, "final": 512}
+    ARCH: str
 
     def __init__(self, weights: str | None = "IMAGENET1K_V1", weights_path: str | Path | None = None, **read_out: Any) -> None:
         self.weights, self.weights_path = weights, weights_path
         super().__init__(**read_out)
 
     def weights_id(self) -> str:
-        return _torchvision_weights_id("vgg16", self.weights, self.weights_path)
+        return file_identity(self.weights_path) if self.weights_path is not None else f"torchvision:{self.ARCH}:{self.weights}"
+
+
+class VGG16Features(TorchvisionBackbone):
+    """The study's VGG-16 (torchvision ``IMAGENET1K_V1``): ``stride16`` = conv5_3 (512 channels),
+    ``final`` = after the last max pool (stride 32). The study's read-out is ``final`` pooled to
+    a 7x7 ``grid``: 25088 values."""
+
+    ARCH = "vgg16"
+    LAYERS = {"stride16": 512, "final": 512}
 
     def load(self) -> tuple[nn.Module, Callable[[Tensor], dict[str, Tensor]]]:
-        state = torchvision_state("vgg16", self.weights, self.weights_path)
+        state = torchvision_state(self.ARCH, self.weights, self.weights_path)
         features = {k.removeprefix("features."): v for k, v in state.items() if k.startswith("features.")}
         if not features:
             raise WeightsUnavailableError(f"the VGG-16 state dict has no 'features.*' entries (keys start with {sorted(state)[:3]}).")
-        with torch.device("meta"):  # skip the random init of what is about to be replaced
-            net = torchvision.models.vgg16(weights=None).features
-        net = net.to_empty(device="cpu")
-        net.load_state_dict(features)
-        net = _frozen(net)
+        net = _loaded(torchvision.models.vgg16, features, part="features")
         stride16 = 30  # after conv5_3's ReLU (four max pools: stride 16), before the last max pool
 
         def maps(images: Tensor) -> dict[str, Tensor]:
@@ -200,26 +200,15 @@ class VGG16Features(FrozenBackbone):
         return net, maps
 
 
-class ResNet18Features(FrozenBackbone):
+class ResNet18Features(TorchvisionBackbone):
     """ResNet-18 (torchvision ``IMAGENET1K_V1``), the follow-up study's encoder:
     ``stride16`` = layer3 (256 channels), ``final`` = layer4 (512)."""
 
+    ARCH = "resnet18"
     LAYERS = {"stride16": 256, "final": 512}
 
-    def __init__(self, weights: str | None = "IMAGENET1K_V1", weights_path: str | Path | None = None, **read_out: Any) -> None:
-        self.weights, self.weights_path = weights, weights_path
-        super().__init__(**read_out)
-
-    def weights_id(self) -> str:
-        return _torchvision_weights_id("resnet18", self.weights, self.weights_path)
-
     def load(self) -> tuple[nn.Module, Callable[[Tensor], dict[str, Tensor]]]:
-        state = torchvision_state("resnet18", self.weights, self.weights_path)
-        with torch.device("meta"):
-            net = torchvision.models.resnet18(weights=None)
-        net = net.to_empty(device="cpu")
-        net.load_state_dict(state)
-        net = _frozen(net)
+        net = _loaded(torchvision.models.resnet18, torchvision_state(self.ARCH, self.weights, self.weights_path))
 
         def maps(images: Tensor) -> dict[str, Tensor]:
             x = net.maxpool(net.relu(net.bn1(net.conv1(images))))
@@ -229,6 +218,16 @@ class ResNet18Features(FrozenBackbone):
             return out
 
         return net, maps
+
+
+def _loaded(build: Callable[..., nn.Module], state: dict[str, Tensor], part: str | None = None) -> nn.Module:
+    """``build(weights=None)`` (or its ``part``) with ``state`` loaded, frozen; built on the meta
+    device, so no random init is spent on weights about to be replaced."""
+    with torch.device("meta"):
+        net = build(weights=None)
+    net = (getattr(net, part) if part else net).to_empty(device="cpu")
+    net.load_state_dict(state)
+    return _frozen(net)
 
 
 class EfficientNetLite0Features(FrozenBackbone):
