@@ -2,7 +2,7 @@
 
     python tools/benchmark.py generation --size 398x224 --episodes 6
     python tools/benchmark.py workers --size 128x72 --episodes 24
-    python tools/benchmark.py training --episodes 64
+    python tools/benchmark.py training --episodes 64 --epochs 10
     python tools/benchmark.py profile --size 128x72 --episodes 40
 
 generation: recorded interactions (physics, IK, rendering) vs a render-only loop of the same
@@ -158,7 +158,7 @@ def bench_profile(size: tuple[int, int], episodes: int) -> dict:
     return result
 
 
-def bench_training(episodes: int, epochs: int = 2) -> dict:
+def bench_training(episodes: int, epochs: int = 10) -> dict:
     """Training frames/s of the conv encoder (on pixels) and of the default frozen backbone (on
     cached features), each in Lightning and in a plain loop over the same model and batches."""
     import lightning as L
@@ -226,6 +226,7 @@ def main() -> None:
     parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--epochs", type=int, default=10, help="training: epochs (Lightning's start-up is amortized over them)")
     args = parser.parse_args()
     if args.benchmark == "generation":
         result = bench_generation(args.size, args.episodes)
@@ -234,7 +235,7 @@ def main() -> None:
     elif args.benchmark == "profile":
         result = bench_profile(args.size, args.episodes)
     else:
-        result = bench_training(args.episodes)
+        result = bench_training(args.episodes, args.epochs)
     result["threads"] = torch.get_num_threads()
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     with RESULTS.open("a") as f:
