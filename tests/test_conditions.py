@@ -96,7 +96,7 @@ def test_every_shipped_condition_composes_and_instantiates(composed, conditions)
 
 def test_small_scale_overrides_sizes_only():
     data = compose_data("+data=v1_c6_o4_a4", "+scale=small")
-    assert dict(data.episodes) == {"train": 480, "val": 60, "test": 40}
+    assert dict(data.episodes) == {"train": 480, "val": 60, "test": 250}
     assert dict(data.image) == {"width": 128, "height": 72}
     assert instantiate(data.condition) == instantiate(compose_data("+data=v1_c6_o4_a4").condition)
 
