@@ -168,7 +168,7 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
 
     from mmlang.data.conditions import TRAIN, Condition
     from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
-    from mmlang.data.features import compute_features, load_features
+    from mmlang.data.features import compute_features, with_features
     from mmlang.data.generate import generate
     from mmlang.data.storage import SplitSpec, load_split, world_from_config
     from mmlang.models import FusionLSTM
@@ -189,10 +189,10 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
             torch.manual_seed(0)
             return instantiate(model_cfg, _convert_="all", scheduler=None)
 
-        td = load_split(spec, root)
-        for key, extractor in model().cached_features().items():
+        extractors = model().cached_features()
+        for extractor in extractors.values():
             compute_features(path, extractor)
-            td = td.clone(recurse=False).update({key: load_features(path, extractor)})
+        td = with_features(load_split(spec, root), path, extractors)
         dataset = EpisodeDataset(td, [*model().batch_keys, "length"])
         loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
         n_frames = int(dataset.td["mask"].sum()) * epochs

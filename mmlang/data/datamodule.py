@@ -12,7 +12,7 @@ from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
-from mmlang.data.features import FeatureExtractor, compute_features, load_features
+from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
 
@@ -114,12 +114,8 @@ class StudyDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
             if split not in self.data:
-                td = load_split(spec, self.root, verify=self.verify)
-                if self.features:
-                    path = spec.directory(self.root)
-                    td = td.clone(recurse=False).update(
-                        {key: load_features(path, extractor, self.verify) for key, extractor in self.features.items()})
-                self.data[split] = td
+                self.data[split] = with_features(load_split(spec, self.root, verify=self.verify),
+                                                 spec.directory(self.root), self.features, self.verify)
 
     def dataset(self, split: str) -> EpisodeDataset:
         if split not in self.specs:

@@ -44,6 +44,11 @@ def cache_directory(split_path: Path, extractor: FeatureExtractor) -> Path:
     return Path(split_path) / FEATURES_DIR / extractor.digest
 
 
+def _info(extractor: FeatureExtractor) -> dict[str, object]:
+    """What a cache records about its extractor; a cache whose record differs is foreign."""
+    return {"fingerprint": extractor.fingerprint, "feature_size": extractor.feature_size, "dtype": str(CACHE_DTYPE)}
+
+
 def _checksum(features: Tensor) -> int:
     return zlib.crc32(np.ascontiguousarray(features.numpy()).tobytes())
 
@@ -53,7 +58,7 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
     """Make sure ``split_path`` has the extractor's features of every valid frame (padding
     frames stay zero); resume an interrupted cache, keep a finished one."""
     directory = cache_directory(split_path, extractor)
-    info = {"fingerprint": extractor.fingerprint, "feature_size": extractor.feature_size, "dtype": str(CACHE_DTYPE)}
+    info = _info(extractor)
     if (directory / INFO_FILE).exists():
         _check_info(directory, info)
         cache = TensorDict.load_memmap(directory / DATA_DIR)
@@ -100,8 +105,7 @@ def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = 
     rerun = "rerun the same command to finish it (prepare_data computes it)"
     if not (directory / INFO_FILE).exists():
         raise DatasetError(f"no feature cache at {directory}; {rerun}")
-    _check_info(directory, {"fingerprint": extractor.fingerprint, "feature_size": extractor.feature_size,
-                            "dtype": str(CACHE_DTYPE)})
+    _check_info(directory, _info(extractor))
     cache = TensorDict.load_memmap(directory / DATA_DIR)
     if not bool(cache["done"].all()):
         raise DatasetError(f"feature cache {directory} is incomplete; {rerun}")
@@ -111,3 +115,12 @@ def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = 
                 raise DatasetError(f"episode {i} of the feature cache {directory} is corrupted (checksum mismatch); "
                                    f"delete {directory} and rerun")
     return cache["features"]
+
+
+def with_features(split: TensorDict, split_path: Path, extractors: Mapping[str, FeatureExtractor],
+                  verify: bool = True) -> TensorDict:
+    """The split's arrays plus each extractor's cached features under its batch key."""
+    if not extractors:
+        return split
+    return split.clone(recurse=False).update(
+        {key: load_features(split_path, extractor, verify) for key, extractor in extractors.items()})
