@@ -1,6 +1,6 @@
 """Train and evaluate a language learner on one condition of the study.
 
-    python train.py                                  # the default experiment (CPU, ~15 min)
+    python train.py                                  # the default experiment (2 CPU cores: ~11 min, ~2 once its data exist)
     python train.py experiment=ablation_no_joints    # the same without joint input
     python train.py experiment=study data=v2_c6_o9_notx_a4 seed=1
     python train.py ckpt_path=outputs/.../checkpoints/last.ckpt   # resume

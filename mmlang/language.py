@@ -7,7 +7,9 @@ their position here, so it must never be reordered.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import operator
+from collections.abc import Iterable, Sequence
+from typing import Any, NamedTuple
 
 VOCABULARY: tuple[str, ...] = (
     "n/a",
@@ -70,3 +72,68 @@ def speech_schedule(fps: float, sentence: Sequence[int]) -> list[int]:
     """
     n_frames = math.ceil(round(len(sentence) * WORD_SECONDS * fps, 6))
     return [sentence[min(int(round(k / fps, 9) // WORD_SECONDS), len(sentence) - 1)] for k in range(n_frames)]
+
+
+#: An object as it appears on the table: (colour, object).
+Appearance = tuple[str, str]
+
+
+class Interaction(NamedTuple):
+    """One interaction, in the teacher's word order: action, colour, object."""
+
+    action: str
+    colour: str
+    obj: str
+
+    @property
+    def sentence(self) -> str:
+        """The teacher's sentence as text, e.g. "pushed left yellow banana"."""
+        return " ".join(self)
+
+    @property
+    def ids(self) -> tuple[int, int, int]:
+        """Word ids of the sentence, in spoken order."""
+        return sentence_ids(*self)
+
+    @property
+    def appearance(self) -> Appearance:
+        """The acted-on object as it looks: (colour, object)."""
+        return self.colour, self.obj
+
+    @classmethod
+    def of(cls, item: Iterable[Any]) -> Interaction:
+        """Interaction from 3 words or 3 word ids (action, colour, object), validated.
+
+        Word ids may be any integer type (Python, numpy or 0-d torch integers), so loaded
+        datasets can be checked without converting them first.
+        """
+        bad = ValueError(f"expected 3 words or 3 word ids (action, colour, object), got {item!r}")
+        try:
+            values = [] if isinstance(item, str) else list(item)
+        except TypeError:
+            raise bad from None
+        if len(values) != 3:
+            raise bad
+        if all(isinstance(w, str) for w in values):
+            words = tuple(values)
+        else:
+            try:
+                ids = [operator.index(w) for w in values]
+            except TypeError:
+                raise bad from None
+            if not all(0 <= i < len(VOCABULARY) for i in ids):
+                raise ValueError(f"word ids {ids} out of range 0..{len(VOCABULARY) - 1}")
+            words = tuple(VOCABULARY[i] for i in ids)
+        sentence_ids(*words)  # raises on a word of the wrong kind, listing the valid ones
+        return cls(*words)
+
+
+def distractor_ids(distractor: Appearance | None) -> tuple[int, int]:
+    """Word ids (colour, object) of a second object on the table; (n/a, n/a) for none."""
+    return (NA, NA) if distractor is None else (word_id(distractor[0], "colour"), word_id(distractor[1], "object"))
+
+
+def distractor_from_ids(ids: Sequence[int]) -> Appearance | None:
+    """The inverse of ``distractor_ids``: (colour, object) words, or None for (n/a, n/a)."""
+    colour, obj = (int(i) for i in ids)
+    return None if obj == NA else (VOCABULARY[colour], VOCABULARY[obj])

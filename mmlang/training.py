@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import resource
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from mmlang.callbacks import StudyReport
 from mmlang.data.datamodule import StudyDataModule
+from mmlang.keys import TARGET_KEYS
 from mmlang.models import FusionLSTM
 
 log = logging.getLogger(__name__)
@@ -34,15 +36,21 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, FusionLSTM, L.Trainer]:
                           "model/encoders choice and its arguments (python train.py --cfg job shows them).") from error
     if not isinstance(model, FusionLSTM):
         raise ConfigError(f"cfg.model must build a mmlang.models.FusionLSTM (or subclass), got {type(model).__name__}")
-    try:
-        datamodule = instantiate(cfg.data, _convert_="all", keys=[k for k in model.batch_keys if k not in ("word", "mask", "interaction")],
-                                 features=model.cached_features())
-    except Exception as error:  # noqa: BLE001
-        raise ConfigError(f"cannot build the data from cfg.data: {_root_cause(error)}") from error
+    datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
+                            features=model.cached_features())
     callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values() if c is not None]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     return datamodule, model, trainer
+
+
+def build_data(cfg: DictConfig, keys: Sequence[str] = (), features: Mapping[str, Any] | None = None) -> StudyDataModule:
+    """The DataModule of ``cfg.data``, serving ``keys`` and caching ``features`` (the model's);
+    a config that cannot work fails here, before any generation, naming the cause."""
+    try:
+        return instantiate(cfg.data, _convert_="all", keys=list(keys), features=features)
+    except Exception as error:  # noqa: BLE001
+        raise ConfigError(f"cannot build the data from cfg.data: {_root_cause(error)}") from error
 
 
 def _root_cause(error: BaseException) -> str:

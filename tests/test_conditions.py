@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 
+from helpers import CONF, composed
 from mmlang.data.conditions import (
     SPLITS,
     TEST_CONSTANT_V1,
@@ -20,15 +19,13 @@ from mmlang.data.conditions import (
     Condition,
     EpisodeSpec,
     HeldOutLeakError,
-    Interaction,
     assert_no_held_out,
     episode_seed,
     plan_split,
     split_counts,
 )
-from mmlang.language import COLOUR_WORDS, WORD_ID
+from mmlang.language import COLOUR_WORDS, WORD_ID, Interaction
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 STUDY_CONDITIONS = sorted(
     f"v{v}_{table}_a{a}"
     for v in (1, 2)
@@ -50,19 +47,14 @@ CONSTANT = (
 TEST_APPEARANCES = {("yellow", "banana"), ("white", "football"), ("brown", "bottle"), ("red", "ring")}
 
 
-def compose_data(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose(config_name=None, overrides=list(overrides)).data
+@pytest.fixture(scope="module")
+def data_configs() -> dict:
+    return {name: composed(f"+data={name}", "+scale=study", config_name=None).data for name in STUDY_CONDITIONS}
 
 
 @pytest.fixture(scope="module")
-def composed() -> dict:
-    return {name: compose_data(f"+data={name}", "+scale=study") for name in STUDY_CONDITIONS}
-
-
-@pytest.fixture(scope="module")
-def conditions(composed) -> dict[str, Condition]:
-    return {name: instantiate(data.condition) for name, data in composed.items()}
+def conditions(data_configs) -> dict[str, Condition]:
+    return {name: instantiate(data.condition) for name, data in data_configs.items()}
 
 
 def small(**changes) -> dict:
@@ -82,23 +74,23 @@ def test_shipped_conditions_are_exactly_the_study_ones():
     assert sorted(p.stem for p in (CONF / "data").glob("*.yaml")) == STUDY_CONDITIONS
 
 
-def test_every_shipped_condition_composes_and_instantiates(composed, conditions):
+def test_every_shipped_condition_composes_and_instantiates(data_configs, conditions):
     for name, c in conditions.items():
         assert isinstance(c, Condition) and c.name == name
         assert c.visible_objects == int(name[1])
         assert set(c.held_out) == set(HELD_OUT) and set(c.constant) == set(CONSTANT)
         assert set(CONSTANT) <= set(c.training_combinations())
-        data = composed[name]
+        data = data_configs[name]
         assert dict(data.episodes) == {"train": 5000, "val": 2500, "test": 2000}
         assert dict(data.image) == {"width": 398, "height": 224}
         assert data.seed == 0
 
 
 def test_small_scale_overrides_sizes_only():
-    data = compose_data("+data=v1_c6_o4_a4", "+scale=small")
+    data = composed("+data=v1_c6_o4_a4", "+scale=small", config_name=None).data
     assert dict(data.episodes) == {"train": 480, "val": 60, "test": 250}
     assert dict(data.image) == {"width": 128, "height": 72}
-    assert instantiate(data.condition) == instantiate(compose_data("+data=v1_c6_o4_a4").condition)
+    assert instantiate(data.condition) == instantiate(composed("+data=v1_c6_o4_a4", config_name=None).data.condition)
 
 
 def test_colour_tables_and_actions(conditions):

@@ -4,11 +4,15 @@ resuming, refusal of broken or mismatching data, and the DataModule's batches.""
 from __future__ import annotations
 
 import json
+import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 import torch
 
+from helpers import config_arguments
 from mmlang.data import generate as generation
 from mmlang.data.conditions import TEST_GENERALIZATION_V2, TRAIN, Condition, HeldOutLeakError
 from mmlang.data.datamodule import StudyDataModule
@@ -137,8 +141,10 @@ def test_impossible_requests_fail_before_rendering(condition: Condition) -> None
 
 
 def test_datamodule_serves_padded_masked_batches(condition: Condition, tmp_path: Path) -> None:
-    dm = StudyDataModule(condition, episodes={"train": 4, "val": 2, "test": 2}, image={"width": 32, "height": 18},
-                         root=tmp_path, test_sets=[TEST_GENERALIZATION_V2], batch_size=3)
+    settings = config_arguments("data", without=("condition",))  # the YAML's, but for these:
+    settings.update(episodes={"train": 4, "val": 2, "test": 2}, image={"width": 32, "height": 18}, root=tmp_path,
+                    test_sets=[TEST_GENERALIZATION_V2], batch_size=3, samples_per_epoch=None, generation_workers=1)
+    dm = StudyDataModule(condition, keys=["pixels", "joints"], **settings)
     dm.prepare_data()
     dm.setup("fit")
     batch = next(iter(dm.train_dataloader()))
@@ -156,3 +162,22 @@ def test_datamodule_serves_padded_masked_batches(condition: Condition, tmp_path:
     assert (test_batch["interaction"] == held_out).all()
     # the shared test set lives outside the condition's folder, for every condition to reuse
     assert dm.split_paths()[TEST_GENERALIZATION_V2].parent.name == "tests"
+
+
+def test_the_data_layer_reads_datasets_without_starting_the_simulator(condition: Condition, tmp_path: Path) -> None:
+    """eval.py, the DataModule and the model read finished datasets in a process that never
+    imports SAPIEN (nor picks a Vulkan driver: the spec names the renderer of its pixels)."""
+    spec = SplitSpec(condition, TRAIN, 2, world=TINY_WORLD)
+    generation.generate(spec, tmp_path, progress=False)
+    code = (
+        "import pickle, sys\n"
+        "import mmlang.data.datamodule, mmlang.models, mmlang.training\n"
+        "from mmlang.data.storage import load_split\n"
+        f"spec = pickle.loads(bytes.fromhex({pickle.dumps(spec).hex()!r}))\n"
+        f"episodes = load_split(spec, {str(tmp_path)!r})\n"
+        "assert int(episodes['length'].min()) > 0\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sapien' or m == 'mmlang.sim.engine'))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"

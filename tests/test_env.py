@@ -2,20 +2,25 @@
 
 from __future__ import annotations
 
+import doctest
 import functools
 
 import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.data import Categorical
 from torchrl.envs import ParallelEnv
 from torchrl.envs.utils import check_env_specs
 
 from mmlang.actions import Action, action_for
 from mmlang.actions.push import PushLeft
 from mmlang.envs import ScriptedController, TabletopEnv
+from mmlang.envs import tabletop_env
 from mmlang.envs.recording import InteractionFailed, record
-from mmlang.language import NA, OBJECT_WORDS, sentence_ids, speech_schedule
+from mmlang.language import NA, OBJECT_WORDS, VOCABULARY, sentence_ids, speech_schedule
+from mmlang.models.encoders import JointEncoder
+from mmlang.sim.arm import JOINT_LIMITS_DEG
 from mmlang.sim.objects import COLOURS
 
 from conftest import SMALL_WORLD
@@ -25,6 +30,21 @@ ACTIONS = ("pushed left", "pushed right", "picked up", "put down")
 
 def test_specs_pass_torchrls_check(env: TabletopEnv) -> None:
     check_env_specs(env, seed=0)
+    spec = env.observation_spec
+    assert isinstance(spec["word"], Categorical) and spec["word"].space.n == len(VOCABULARY)
+    assert isinstance(spec["interaction"], Categorical) and isinstance(spec["distractor"], Categorical)
+    # readings in degrees within the arm's limits (the encoder scales by the same limits), commands in radians
+    assert spec["joints"].space.low.tolist() == [lo for lo, _ in JOINT_LIMITS_DEG]
+    assert spec["joints"].space.high.tolist() == [hi for _, hi in JOINT_LIMITS_DEG]
+    assert torch.allclose(env.action_spec["action"].space.high[:6].double(),
+                          torch.tensor(JOINT_LIMITS_DEG, dtype=torch.float64)[:, 1].deg2rad())
+    encoder = JointEncoder()
+    assert torch.equal(encoder(spec["joints"].space.high.view(1, 1, 6)), torch.ones(1, 1, 6))
+
+
+def test_the_class_docstring_example_runs() -> None:
+    """The Specs/Examples block of TabletopEnv is true: its example runs as written."""
+    assert doctest.testmod(tabletop_env, raise_on_error=True).attempted >= 3
 
 
 def test_rollout_is_one_described_interaction(env: TabletopEnv, controller: ScriptedController) -> None:

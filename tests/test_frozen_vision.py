@@ -17,7 +17,9 @@ from torch import Tensor, nn
 from mmlang.data.conditions import TRAIN, Condition
 from mmlang.data.features import cache_directory, compute_features, load_features
 from mmlang.data.generate import generate
-from mmlang.data.storage import DATA_DIR, SPLIT_KEYS, DatasetError, SplitSpec, open_split, world_from_config
+from helpers import config_arguments
+from mmlang.data.storage import DATA_DIR, DatasetError, SplitSpec, open_split, world_from_config
+from mmlang.keys import SPLIT_KEYS
 from mmlang.models import FusionLSTM
 from mmlang.models.encoders import (
     EfficientNetLite0Features,
@@ -31,6 +33,16 @@ from mmlang.models.encoders import (
 from mmlang.models.encoders.efficientnet_lite import efficientnet_lite0_weights_file, load_efficientnet_lite0
 
 MILITARY_UNIFORM = 652  # ImageNet class of matplotlib's sample photo of Grace Hopper in uniform
+
+
+def lite0(**changes: object) -> EfficientNetLite0Features:
+    """The default experiment's EfficientNet-Lite0 backbone (conf/model/encoders/vision), but for ``changes``."""
+    return EfficientNetLite0Features(**{**config_arguments("model.encoders.vision.backbone"), **changes})
+
+
+def torchvision_backbone(name: str, **changes: object) -> dict[str, object]:
+    """The arguments of ``model/encoders/vision=<name>``'s backbone, but for ``changes``."""
+    return {**config_arguments("model.encoders.vision.backbone", f"model/encoders/vision={name}"), **changes}
 
 
 def random_state_file(directory: Path, arch: str, prefix: str = "") -> Path:
@@ -79,19 +91,21 @@ def test_efficientnet_lite0_is_imagenets_and_loads_offline() -> None:
 ])
 def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[str], pool: str | list[str], grid: list[int],
                                                                    size: int) -> None:
-    backbone = EfficientNetLite0Features(layers=layers, pool=pool, grid=grid)
+    backbone = lite0(layers=layers, pool=pool, grid=grid)
     frames = torch.randint(0, 256, (2, 3, 36, 64, 3), dtype=torch.uint8)
     assert backbone.feature_size == size and backbone(frames).shape == (2, 3, size)
-    model = FusionLSTM({"vision": FrozenVisionEncoder(backbone, out_features=16), "joints": JointEncoder(),
-                        "language": LanguageEncoder()})
+    vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", without=("backbone",)),
+                                    "backbone": backbone, "out_features": 16})
+    model = FusionLSTM(**{**config_arguments("model", without=("encoders",)),
+                          "encoders": {"vision": vision, "joints": JointEncoder(), "language": LanguageEncoder()}})
     assert model.in_features == 16 + 6 + 24
     assert not any(k.startswith("encoders.vision.backbone") for k in model.state_dict())  # frozen: not checkpointed
     assert all(p.requires_grad for p in model.encoders["vision"].head.parameters())
 
 
 def test_input_scale_enlarges_frames_before_the_network() -> None:
-    small = EfficientNetLite0Features(layers=["stride16"], pool="avg")
-    enlarged = EfficientNetLite0Features(layers=["stride16"], pool="avg", input_scale=2.0)
+    small = lite0(pool="avg")
+    enlarged = lite0(pool="avg", input_scale=2.0)
     frames = torch.randint(0, 256, (1, 36, 64, 3), dtype=torch.uint8)
     assert small.fingerprint != enlarged.fingerprint
     assert not torch.allclose(small(frames), enlarged(frames))
@@ -99,9 +113,10 @@ def test_input_scale_enlarges_frames_before_the_network() -> None:
 
 def test_torchvision_backbones_load_local_files(weight_files: dict[str, Path]) -> None:
     frames = torch.randint(0, 256, (2, 64, 64, 3), dtype=torch.uint8)
-    vgg = VGG16Features(weights_path=weight_files["vgg16"], layers=["final"], pool="grid", grid=[7, 7])
+    vgg = VGG16Features(**torchvision_backbone("vgg16", weights_path=weight_files["vgg16"]))
     assert vgg.feature_size == 25088 and vgg(frames).shape == (2, 25088)  # the study's read-out
-    resnet = ResNet18Features(weights_path=weight_files["resnet18"], layers=["stride16", "final"], pool=["avg", "max"])
+    resnet = ResNet18Features(**torchvision_backbone("resnet18", weights_path=weight_files["resnet18"],
+                                                     layers=["stride16", "final"], pool=["avg", "max"]))
     assert resnet.feature_size == 2 * (256 + 512) and resnet(frames).shape == (2, 1536)
     saved = torch.load(weight_files["resnet18"], weights_only=True)
     assert torch.equal(resnet._network.conv1.weight, saved["conv1.weight"])
@@ -110,13 +125,13 @@ def test_torchvision_backbones_load_local_files(weight_files: dict[str, Path]) -
 def test_missing_or_wrong_weights_fail_at_construction_with_the_fix(tmp_path: Path, weight_files: dict[str, Path],
                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(WeightsUnavailableError, match="is not a file"):
-        EfficientNetLite0Features(weights_path=tmp_path / "missing.pth")
+        lite0(weights_path=tmp_path / "missing.pth")
     with pytest.raises(WeightsUnavailableError, match="not an EfficientNet-Lite0 state dict.*missing"):
-        EfficientNetLite0Features(weights_path=weight_files["resnet18"])
+        lite0(weights_path=weight_files["resnet18"])
     with pytest.raises(WeightsUnavailableError, match="never used with random weights"):
-        ResNet18Features(weights=None)
+        ResNet18Features(**torchvision_backbone("resnet18", weights=None))
     with pytest.raises(ValueError, match="unknown vgg16 weights 'IMAGENET9K'"):
-        VGG16Features(weights="IMAGENET9K")
+        VGG16Features(**torchvision_backbone("vgg16", weights="IMAGENET9K"))
     monkeypatch.setattr(torch.hub, "get_dir", lambda: str(tmp_path / "hub"))  # nothing downloaded there
 
     def offline(*args: object, **kwargs: object) -> None:
@@ -124,7 +139,7 @@ def test_missing_or_wrong_weights_fail_at_construction_with_the_fix(tmp_path: Pa
 
     monkeypatch.setattr(torchvision.models.ResNet18_Weights.IMAGENET1K_V1.__class__, "get_state_dict", offline)
     with pytest.raises(WeightsUnavailableError, match=r"resnet18-f37072fd\.pth.*checkpoints.*weights_path"):
-        ResNet18Features(weights="IMAGENET1K_V1")
+        ResNet18Features(**torchvision_backbone("resnet18"))
 
 
 class CountingExtractor:
@@ -143,7 +158,7 @@ class CountingExtractor:
 
 @pytest.fixture(scope="module")
 def backbone() -> EfficientNetLite0Features:
-    return EfficientNetLite0Features(layers=["stride16"], pool="avg")
+    return lite0(pool="avg")
 
 
 def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backbone: EfficientNetLite0Features) -> None:
@@ -164,7 +179,7 @@ def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backb
 
 def test_interrupted_cache_resumes_to_the_same_features(tmp_path: Path, split_dir: Path,
                                                         backbone: EfficientNetLite0Features) -> None:
-    other = EfficientNetLite0Features(layers=["stride16"], pool="max")  # its own cache folder
+    other = lite0(pool="max")  # its own cache folder
     with pytest.raises(KeyboardInterrupt):
         compute_features(split_dir, CountingExtractor(other, stop_after=2), frames_per_batch=1, progress=False)
     with pytest.raises(DatasetError, match="incomplete"):
@@ -180,7 +195,7 @@ def test_changed_weights_make_a_new_cache_and_corruption_is_refused(tmp_path: Pa
                                                                     backbone: EfficientNetLite0Features) -> None:
     copy = tmp_path / "lite0-copy.pth"
     copy.write_bytes(efficientnet_lite0_weights_file().read_bytes())
-    moved = EfficientNetLite0Features(weights_path=copy, layers=["stride16"], pool="avg")
+    moved = lite0(weights_path=copy, pool="avg")
     assert moved.digest != backbone.digest
     assert cache_directory(split_dir, moved) != cache_directory(split_dir, backbone)
     with pytest.raises(DatasetError, match="no feature cache"):

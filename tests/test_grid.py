@@ -15,22 +15,17 @@ import sys
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
-from test_training import CONF, compose_run, data_dir  # noqa: F401 (data_dir: the session's dataset cache)
 
+from helpers import CONF, compose_run, composed
 from mmlang.grid import finish_wandb
+from mmlang.metrics.repeats import differing_keys
 from mmlang.metrics.study_table import MISSING, STUDY_CONDITIONS, build_table
 from mmlang.training import resolved_config
 
 ROOT = CONF.parent
 GRID = sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml"))
-
-
-def composed(*overrides: str) -> DictConfig:
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("train", overrides=list(overrides), return_hydra_config=True)
 
 
 def unresolved(cfg: DictConfig, *without: str) -> dict:
@@ -46,14 +41,14 @@ def test_grid_is_the_study_table_and_the_sweep_runs_all_of_it() -> None:
     assert sorted(g.removeprefix("nojoints_") for g in GRID if g.startswith("nojoints_")) == \
         [c for c in sorted(STUDY_CONDITIONS) if c.startswith("v1_")]
     assert all((CONF / "data" / f"{c}.yaml").is_file() for c in STUDY_CONDITIONS)
-    sweep = composed("grid=small").hydra.sweeper.params
+    sweep = composed("grid=small", hydra=True).hydra.sweeper.params
     assert sorted(e.strip() for e in sweep.experiment.split(",")) == sorted(f"grid/{g}" for g in GRID)
     assert sweep.seed == "0,1,2"
 
 
 @pytest.fixture(scope="module")
 def default_experiment() -> dict:
-    return unresolved(composed(), "experiment_name")
+    return unresolved(composed(hydra=True), "experiment_name")
 
 
 @pytest.mark.parametrize("experiment", GRID)
@@ -61,7 +56,7 @@ def test_every_grid_experiment_is_the_default_experiment_on_its_condition(experi
                                                                          default_experiment: dict) -> None:
     """Only the condition (and for nojoints_* the joint input) differs from the default
     experiment, so the grid runs whatever the default experiment is."""
-    grid = composed(f"experiment=grid/{experiment}", "grid=small")
+    grid = composed(f"experiment=grid/{experiment}", "grid=small", hydra=True)
     assert grid.experiment_name == experiment
     assert grid.hydra.sweep.dir == "outputs/grid/small" and grid.hydra.sweep.subdir == f"{experiment}/seed_0"
     ours, default = unresolved(grid, "grid", "experiment_name"), copy.deepcopy(default_experiment)
@@ -75,9 +70,9 @@ def test_every_grid_experiment_is_the_default_experiment_on_its_condition(experi
 @pytest.mark.parametrize("experiment", ["v2_c1_o9_x_a4", "nojoints_v1_c6_o4_a2"])
 def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str) -> None:
     condition = experiment.removeprefix("nojoints_")
-    study = composed("grid=study", f"experiment=grid/{experiment}", "seed=2")
+    study = composed("grid=study", f"experiment=grid/{experiment}", "seed=2", hydra=True)
     plain = composed("experiment=study", f"data={condition}", "seed=2",
-                     *(["model.encoders.joints=null"] if condition != experiment else []))
+                     *(["model.encoders.joints=null"] if condition != experiment else []), hydra=True)
     assert unresolved(study, "grid", "experiment_name") == unresolved(plain, "experiment_name")
     assert study.experiment_name == experiment and study.grid.results_dir == "experiments/results/study"
     assert dict(study.data.episodes) == {"train": 5000, "val": 2500, "test": 2000}
@@ -88,18 +83,29 @@ def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str)
 
 def test_slurm_launcher_and_ddp_trainer_compose() -> None:
     cfg = composed("grid=study", "experiment=grid/v2_c6_o9_notx_a4", "hydra/launcher=slurm", "trainer=ddp",
-                   "hydra.launcher.partition=gpu")
+                   "hydra.launcher.partition=gpu", hydra=True)
     launcher = cfg.hydra.launcher
     assert launcher._target_.endswith("SlurmLauncher") and launcher.partition == "gpu"
     assert launcher.gpus_per_node == launcher.tasks_per_node == cfg.trainer.devices == 4  # one task per GPU
     assert instantiate(launcher) is not None
     trainer = instantiate(cfg.trainer, accelerator="cpu", default_root_dir=None, logger=False)
     assert type(trainer.strategy).__name__ == "DDPStrategy" and trainer.num_devices == 4
-    single = composed("grid=study", "experiment=grid/v1_c1_o4_a2", "hydra/launcher=slurm").hydra.launcher
+    single = composed("grid=study", "experiment=grid/v1_c1_o4_a2", "hydra/launcher=slurm", hydra=True).hydra.launcher
     assert single.gpus_per_node == single.tasks_per_node == 1
-    with initialize_config_dir(str(CONF), version_base="1.3"):  # generation jobs have no trainer
-        generation = compose("generate", ["hydra/launcher=slurm"], return_hydra_config=True).hydra.launcher
+    # generation jobs have no trainer
+    generation = composed("hydra/launcher=slurm", config_name="generate", hydra=True).hydra.launcher
     assert generation.gpus_per_node == generation.tasks_per_node == generation.nodes == 1
+
+
+def test_runs_recorded_before_a_setting_moved_into_the_yaml_are_still_the_same_runs(tmp_path: Path) -> None:
+    """``data.max_frames`` was a Python default when the first grid runs were recorded; their
+    results.json lack it and must still count as this config's runs, but not a changed value."""
+    current = {"config": resolved_config(compose_run(tmp_path, Path("data"), "experiment=grid/v1_c1_o4_a4", "grid=small"))}
+    recorded = copy.deepcopy(current)
+    del recorded["config"]["data"]["max_frames"], recorded["config"]["model"]["core"]["dropout"]
+    assert differing_keys(recorded, current) == []
+    recorded["config"]["data"]["max_frames"] = 50
+    assert differing_keys(recorded, current) == ["data.max_frames"]
 
 
 # --------------------------------------------------------------------------- the table

@@ -3,22 +3,20 @@
 from __future__ import annotations
 
 from functools import partial
-from pathlib import Path
 
 import lightning as L
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from hydra.utils import instantiate
-from omegaconf import OmegaConf
 from tensordict import TensorDict
-from torch import Tensor, nn
+from torch import nn
 from torch.nn import functional as F
 from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
 from mmlang.metrics import decode_sentences, sentence_match
-from mmlang.models import FusionLSTM, LSTMCore, RecurrentCore, SlotCurriculum, mask_words
+from helpers import PLUGINS, composed, config_arguments
+from mmlang.models import FusionLSTM, LSTMCore, SlotCurriculum, mask_words
 from mmlang.models.curriculum import MASK_NEURON_INDEX, MASK_NEURON_SLOTS
 from mmlang.models.encoders import (
     ConvEncoder,
@@ -28,7 +26,6 @@ from mmlang.models.encoders import (
 )
 from mmlang.models.encoders.vision import random_shift
 
-CONF_DIR = str(Path(__file__).resolve().parents[1] / "conf")
 ACTIONS = (WORD_ID["pushed left"], WORD_ID["pushed right"])
 COLOURS = {WORD_ID["red"]: (240, 20, 20), WORD_ID["green"]: (20, 240, 20), WORD_ID["blue"]: (20, 20, 240)}
 OBJECTS = (WORD_ID["banana"], WORD_ID["ring"])
@@ -69,7 +66,7 @@ def loader(data: TensorDict, batch_size: int = 32, shuffle: bool = False) -> Dat
 
 
 def encoders(joints: bool = True, dropout: float = 0.0) -> dict[str, nn.Module]:
-    out = {"vision": ConvEncoder(channels=(8, 16), pool_size=(2, 2), dropout=dropout)}
+    out = {"vision": conv_encoder(channels=(8, 16), pool_size=(2, 2), dropout=dropout)}
     if joints:
         out["joints"] = JointEncoder()
     out["language"] = LanguageEncoder()
@@ -78,19 +75,18 @@ def encoders(joints: bool = True, dropout: float = 0.0) -> dict[str, nn.Module]:
 
 def small_model(**kwargs) -> FusionLSTM:
     kwargs.setdefault("encoders", encoders())
-    kwargs.setdefault("core", partial(LSTMCore, hidden_size=32))
-    return FusionLSTM(**kwargs)
+    kwargs.setdefault("core", partial(LSTMCore, hidden_size=32, num_layers=1, dropout=0.0))
+    return FusionLSTM(**{**config_arguments("model", without=("encoders", "core")), **kwargs})
 
 
-class GRUCore(RecurrentCore):
-    """A researcher's own core, outside mmlang, plugged in through the config's ``_target_``."""
+def conv_encoder(**changes) -> ConvEncoder:
+    """The conv encoder of ``model/encoders/vision=conv``, but for ``changes``."""
+    return ConvEncoder(**{**config_arguments("model.encoders.vision", "model/encoders/vision=conv"), **changes})
 
-    def __init__(self, in_features: int, hidden_size: int = 16) -> None:
-        super().__init__(in_features, hidden_size)
-        self.gru = nn.GRU(in_features, hidden_size, batch_first=True)
 
-    def forward(self, x: Tensor, state: Tensor | None = None) -> tuple[Tensor, Tensor]:
-        return self.gru(x, state)
+def curriculum(seed: int) -> SlotCurriculum:
+    """The configured curriculum (the study's 15/45/40 %), with its own seed."""
+    return SlotCurriculum(**{**config_arguments("model.curriculum"), "seed": seed})
 
 
 class TinyData(L.LightningDataModule):
@@ -118,7 +114,7 @@ class TinyData(L.LightningDataModule):
 
 @pytest.mark.parametrize("size", [(72, 128), (32, 32), (16, 24)])
 def test_conv_encoder_shapes(size: tuple[int, int]) -> None:
-    encoder = ConvEncoder()
+    encoder = conv_encoder()
     assert encoder.in_keys == ("pixels",) and encoder.out_features == 32
     assert encoder(torch.zeros(2, 3, *size, 3, dtype=torch.uint8)).shape == (2, 3, 32)
 
@@ -134,11 +130,11 @@ def test_random_shift_moves_whole_episodes_within_bounds() -> None:
             assert len(set(spots)) == 1  # same offset for every frame of the episode
             assert all(abs(v - 10) <= 3 for v in spots[0])
     with pytest.raises(ValueError, match="max_shift"):
-        ConvEncoder(max_shift=-1)
+        conv_encoder(max_shift=-1)
 
 
 def test_conv_encoder_shifts_only_in_training() -> None:
-    encoder = ConvEncoder(max_shift=4, dropout=0.0)
+    encoder = conv_encoder(max_shift=4, dropout=0.0)
     pixels = torch.randint(0, 256, (2, 3, 24, 24, 3), dtype=torch.uint8)
     encoder.eval()
     assert torch.equal(encoder(pixels), encoder(pixels))
@@ -176,7 +172,7 @@ def test_language_encoder_one_hot_and_mask_neurons() -> None:
 
 def test_curriculum_frequencies() -> None:
     n = 60_000
-    mask = SlotCurriculum(seed=0).draw(n)
+    mask = curriculum(seed=0).draw(n)
     counts = torch.bincount(mask.sum(dim=1), minlength=4).float() / n
     assert counts[0] == 0
     assert torch.allclose(counts[1:], torch.tensor([0.15, 0.45, 0.40]), atol=0.01)
@@ -184,7 +180,7 @@ def test_curriculum_frequencies() -> None:
         configs = mask[mask.sum(dim=1) == k].long() @ torch.tensor([1, 2, 4])
         shares = torch.bincount(configs, minlength=8).float()[configs.unique()] / n
         assert len(shares) == 3 and torch.allclose(shares, torch.full((3,), p / 3), atol=0.01)
-    assert torch.equal(SlotCurriculum(seed=3).draw(50), SlotCurriculum(seed=3).draw(50))
+    assert torch.equal(curriculum(seed=3).draw(50), curriculum(seed=3).draw(50))
 
 
 def test_mask_words_silences_inactive_slots_on_all_frames() -> None:
@@ -277,31 +273,31 @@ def test_fusion_input_size_is_computed_from_the_encoders() -> None:
 
 
 def test_hydra_config_composes_and_swaps_encoders() -> None:
-    with initialize_config_dir(CONF_DIR, version_base="1.3"):
-        cfg = compose(overrides=["+model=fusion_lstm"])
-        model = instantiate(cfg.model)
-        assert list(model.encoders) == ["vision", "joints", "language"]
-        assert isinstance(model.encoders["vision"], FrozenVisionEncoder)  # the default: EfficientNet-Lite0
-        assert model.encoders["vision"].backbone.feature_size == 112 * (3 * 4 + 1)
-        assert model.in_features == 62 and model.core.lstm.hidden_size == 256
-        optimizers = model.configure_optimizers()
-        assert optimizers["optimizer"].param_groups[0]["lr"] == 1e-3
-        scheduler = optimizers["lr_scheduler"]
-        assert scheduler["monitor"] == "val/free_running/sentence_acc"
-        assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
+    model = instantiate(composed().model)
+    assert list(model.encoders) == ["vision", "joints", "language"]
+    assert isinstance(model.encoders["vision"], FrozenVisionEncoder)  # the default: EfficientNet-Lite0
+    assert model.encoders["vision"].backbone.feature_size == 112 * (3 * 4 + 1)
+    assert model.in_features == 62 and model.core.lstm.hidden_size == 256
+    optimizers = model.configure_optimizers()
+    assert optimizers["optimizer"].param_groups[0]["lr"] == 1e-3
+    scheduler = optimizers["lr_scheduler"]
+    assert scheduler["monitor"] == "val/free_running/sentence_acc"
+    assert (scheduler["scheduler"].mode, scheduler["scheduler"].factor, scheduler["scheduler"].patience) == ("max", 0.1, 5)
 
-        assert model.batch_keys == ["vision_features", "joints", "word", "mask", "interaction"]  # cached features
-        assert list(model.cached_features()) == ["vision_features"]
-        model = instantiate(compose(overrides=["+model=fusion_lstm", "~model.encoders.joints", "model/encoders/vision=conv"]).model)
-        assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
-        assert isinstance(model.encoders["vision"], ConvEncoder) and model.batch_keys == ["pixels", "word", "mask", "interaction"]
-        assert model.cached_features() == {}
+    assert model.batch_keys == ["vision_features", "joints", "word", "mask", "interaction"]  # cached features
+    assert list(model.cached_features()) == ["vision_features"]
+    model = instantiate(composed("~model.encoders.joints", "model/encoders/vision=conv").model)
+    assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
+    assert isinstance(model.encoders["vision"], ConvEncoder) and model.batch_keys == ["pixels", "word", "mask", "interaction"]
+    assert model.cached_features() == {}
 
 
-def test_custom_core_plugs_in_through_config() -> None:
-    core = instantiate(OmegaConf.create({"_target_": f"{__name__}.GRUCore", "_partial_": True, "hidden_size": 16}))
+def test_custom_core_plugs_in_through_config(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The README's GRU core (experiments/plugins), built from the YAML's core settings."""
+    monkeypatch.syspath_prepend(str(PLUGINS))
+    core = instantiate(composed("model.core._target_=gru_core.GRUCore", "model.core.hidden_size=16").model.core)
     model = small_model(core=core)
-    assert isinstance(model.core, GRUCore) and model.head.in_features == 16
+    assert type(model.core).__name__ == "GRUCore" and model.head.in_features == 16
     before = [p.detach().clone() for p in model.core.parameters()]
     trainer = L.Trainer(fast_dev_run=1, accelerator="cpu", logger=False, enable_progress_bar=False, enable_model_summary=False)
     data = synthetic_data(8)
@@ -313,7 +309,7 @@ def test_tiny_training_learns_the_sentences(seed: int = 0) -> None:
     """A real Lightning run on learnable synthetic interactions; then named test sets."""
     L.seed_everything(seed, verbose=False)
     model = small_model(
-        core=partial(LSTMCore, hidden_size=64),
+        core=partial(LSTMCore, hidden_size=64, num_layers=1, dropout=0.0),
         optimizer=partial(torch.optim.Adam, lr=1e-2),
         # Patience 5 would cut the rate while the tiny run's sentences are all still wrong.
         scheduler=partial(torch.optim.lr_scheduler.ReduceLROnPlateau, mode="max", factor=0.1, patience=20),

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from mmlang.language import COLOUR_WORDS, OBJECT_WORDS
-from mmlang.sim import sapien
+from mmlang.sim.engine import sapien
 from mmlang.sim.objects import (
     _BUILDERS,
     COLOURS,

@@ -9,33 +9,13 @@ from pathlib import Path
 import pytest
 import torch
 import torchvision
-from hydra import compose, initialize_config_dir
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, open_dict
 from torch import nn
 
+from helpers import CONF, PLUGINS, compose_run
 from mmlang.metrics.repeats import load_runs, summarize
 from mmlang.training import ConfigError, run
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
-
-
-def compose_run(output_dir: Path, data_dir: Path, *overrides: str) -> DictConfig:
-    """The config train.py would run, writing into ``output_dir`` and caching data in ``data_dir``."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("train", overrides=list(overrides), return_hydra_config=True)
-    HydraConfig().set_config(cfg)
-    with open_dict(cfg):
-        cfg.paths.output_dir = str(output_dir)
-        cfg.paths.data_dir = str(data_dir)
-    return cfg
-
-
-@pytest.fixture(scope="session")
-def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One dataset cache for the whole session: every test asking for the same data reuses it."""
-    return tmp_path_factory.mktemp("data")
 
 
 @pytest.fixture(scope="session")
@@ -126,9 +106,6 @@ def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_
     assert not (tmp_path / "data").exists()
 
 
-PLUGINS = Path(__file__).resolve().parents[1] / "experiments" / "plugins"
-
-
 def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_dir: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """The README's example: subclasses outside mmlang, picked by a config _target_."""
@@ -149,14 +126,8 @@ def test_eval_entry_point_evaluates_a_checkpoint(tmp_path: Path, data_dir: Path)
     train_cfg = compose_run(tmp_path / "train", data_dir, "experiment=tiny", "trainer.max_epochs=1")
     run(train_cfg)
     ckpt = tmp_path / "train" / "checkpoints" / "last.ckpt"
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        cfg = compose("eval", overrides=["scale=tiny", "logger=csv", f"ckpt_path={ckpt}",
-                                         "data.report_training_sets=false",
-                                         "data.test_sets=[test_generalization_v1]"], return_hydra_config=True)
-    HydraConfig().set_config(cfg)
-    with open_dict(cfg):
-        cfg.paths.output_dir = str(tmp_path / "eval")
-        cfg.paths.data_dir = str(data_dir)
+    cfg = compose_run(tmp_path / "eval", data_dir, "scale=tiny", "logger=csv", f"ckpt_path={ckpt}",
+                      "data.report_training_sets=false", "data.test_sets=[test_generalization_v1]", config_name="eval")
     metrics = run(cfg)
     assert "test_generalization_v1" in metrics and "train_final" not in metrics
     assert (tmp_path / "eval" / "results.json").exists()

@@ -15,7 +15,7 @@ import pytest
 from mmlang.data.conditions import TRAIN, Condition
 from mmlang.data.generate import generate
 from mmlang.data.storage import DatasetError, SplitSpec, load_split, world_from_config
-from mmlang.sim.vulkan import RENDERER, choose_renderer, find_icds, LAVAPIPE_GLOBS, sapien_accepts
+from mmlang.sim.vulkan import choose_renderer, renderer, find_icds, LAVAPIPE_GLOBS, sapien_accepts
 
 
 def fake_icd(directory: Path, name: str, library: str, api_version: str = "1.3.0") -> str:
@@ -55,14 +55,14 @@ def test_acceptance_is_checked_by_sapien_and_cached(tmp_path: Path, icds: dict[s
     cache = tmp_path / "probe.json"
     assert not sapien_accepts(icds["swiftshader"], cache)  # its library does not exist: no device
     assert list(json.loads(cache.read_text()).values()) == [False]
-    real = [icd for icd in find_icds(LAVAPIPE_GLOBS) if RENDERER.icd == icd]
+    real = [icd for icd in find_icds(LAVAPIPE_GLOBS) if renderer().icd == icd]
     if real:  # the lavapipe this process renders with is accepted by the same check
         assert sapien_accepts(real[0], cache)
 
 
 def test_driver_noise_never_reaches_the_terminal() -> None:
     """A fresh process that renders prints nothing on stderr but mmlang's own log lines."""
-    code = ("from mmlang.sim.tabletop import Tabletop, WorldConfig, CameraConfig;"
+    code = ("from mmlang.sim.tabletop import Tabletop; from mmlang.sim.world import WorldConfig, CameraConfig;"
             "Tabletop(WorldConfig(camera=CameraConfig(width=32, height=32))).render()")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=os.environ, timeout=300)
     assert result.returncode == 0, result.stderr
@@ -72,7 +72,7 @@ def test_driver_noise_never_reaches_the_terminal() -> None:
 def test_a_dataset_of_another_renderer_is_never_reused(tmp_path: Path) -> None:
     condition = Condition(name="renderers", actions=["pushed left"], visible_objects=1, colours={"ring": ["red"]})
     here = SplitSpec(condition, TRAIN, 1, 0, world_from_config(32, 32))
-    assert here.renderer == RENDERER.identity
+    assert here.renderer == renderer().identity
     generate(here, tmp_path, progress=False)
     other = SplitSpec(condition, TRAIN, 1, 0, world_from_config(32, 32), renderer="swiftshader vulkan 1.3.0")
     assert other.directory(tmp_path) != here.directory(tmp_path)

@@ -30,8 +30,10 @@ from typing import TYPE_CHECKING
 
 import torch
 
+from mmlang.keys import LENGTH, MASK, WORD
+
 if TYPE_CHECKING:
-    from mmlang.sim.tabletop import WorldConfig
+    from mmlang.sim.world import WorldConfig
 
 RESULTS = Path("outputs/benchmarks.jsonl")
 
@@ -44,7 +46,7 @@ def parse_size(text: str) -> tuple[int, int]:
 def bench_generation(size: tuple[int, int], episodes: int) -> dict:
     from mmlang.envs import ScriptedController, TabletopEnv
     from mmlang.envs.recording import record
-    from mmlang.sim.tabletop import CameraConfig, WorldConfig
+    from mmlang.sim.world import CameraConfig, WorldConfig
 
     world = WorldConfig(camera=CameraConfig(width=size[0], height=size[1]))
     env, controller = TabletopEnv(world), ScriptedController(world)
@@ -91,7 +93,7 @@ def bench_workers(size: tuple[int, int], episodes: int) -> dict:
             start = time.perf_counter()
             path = generate(spec, root, workers=workers, progress=False)
             seconds = time.perf_counter() - start  # process start and shader compilation included
-            frames = int(open_split(path)["length"].sum())
+            frames = int(open_split(path)[LENGTH].sum())
         result[f"episodes_per_s_{workers}_worker"] = episodes / seconds
         result[f"frames_per_s_{workers}_worker"] = frames / seconds
     result["scaling"] = result["episodes_per_s_2_worker"] / result["episodes_per_s_1_worker"]
@@ -133,7 +135,7 @@ def bench_profile(size: tuple[int, int], episodes: int) -> dict:
         profiler.disable()
         seconds = time.perf_counter() - start
         from mmlang.data.storage import open_split
-        frames = int(open_split(path)["length"].sum())
+        frames = int(open_split(path)[LENGTH].sum())
     stats = pstats.Stats(profiler).stats  # {(file, line, name): (cc, ncalls, own, cumulative, callers)}
 
     def seconds_in(patterns: str | tuple[str, ...], which: str) -> float:
@@ -193,9 +195,9 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
         for extractor in extractors.values():
             compute_features(path, extractor)
         td = with_features(load_split(spec, root), path, extractors)
-        dataset = EpisodeDataset(td, [*model().batch_keys, "length"])
+        dataset = EpisodeDataset(td, [*model().batch_keys, LENGTH])
         loader = torch.utils.data.DataLoader(dataset, batch_size=32, shuffle=False, collate_fn=collate_trimmed)
-        n_frames = int(dataset.td["mask"].sum()) * epochs
+        n_frames = int(dataset.td[MASK].sum()) * epochs
         trainer = L.Trainer(max_epochs=epochs, accelerator="cpu", logger=False, enable_checkpointing=False,
                             enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0)
         start = time.perf_counter()
@@ -210,8 +212,8 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
             for batch in loader:
                 slot_mask = plain.curriculum.draw(batch.shape[0], plain.device)
                 logits = plain(batch, "teacher_forced", slot_mask)
-                mask = batch["mask"]
-                loss = F.cross_entropy(logits[mask], mask_words(batch["word"], slot_mask)[mask])
+                mask = batch[MASK]
+                loss = F.cross_entropy(logits[mask], mask_words(batch[WORD], slot_mask)[mask])
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()

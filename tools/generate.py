@@ -9,15 +9,15 @@ Already generated splits are reused; interrupted ones resume where they stopped.
 from __future__ import annotations
 
 import hydra
-from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from mmlang.data.card import CARD_FILE
+from mmlang.training import build_data
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="generate")
 def main(cfg: DictConfig) -> None:
-    datamodule = instantiate(cfg.data)
+    datamodule = build_data(cfg)  # the same checks, and the same errors, as train.py
     datamodule.prepare_data()
     for split, path in datamodule.split_paths().items():
         print(f"{split:<24} {path}  (card: {path / CARD_FILE})")

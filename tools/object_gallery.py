@@ -17,9 +17,10 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 
-from mmlang.sim import sapien
+from mmlang.sim.engine import sapien
 from mmlang.sim.objects import COLOURS, build_object_actor, object_names
-from mmlang.sim.tabletop import CameraConfig, Placement, Tabletop, WorldConfig, camera_pose
+from mmlang.sim.tabletop import Placement, Tabletop, camera_pose
+from mmlang.sim.world import CameraConfig, WorldConfig
 
 SHOWCASE_COLOURS = {
     "apple": "red",

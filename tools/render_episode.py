@@ -12,7 +12,8 @@ import time
 
 from mmlang.envs import ScriptedController, TabletopEnv
 from mmlang.envs.recording import record
-from mmlang.sim.tabletop import CameraConfig, WorldConfig
+from mmlang.keys import PIXELS, WORD
+from mmlang.sim.world import CameraConfig, WorldConfig
 from mmlang.visualize import contact_sheet, write_gif
 
 
@@ -48,7 +49,7 @@ def main() -> None:
     interaction = (args.action, args.colour, args.object)
     start = time.perf_counter()
     rec = record(env, ScriptedController(world), interaction, args.distractor, args.seed)
-    frames, words = rec.frames["pixels"].numpy(), rec.frames["word"].tolist()
+    frames, words = rec.frames[PIXELS].numpy(), rec.frames[WORD].tolist()
     title = " ".join(interaction) + (f"  (distractor: {' '.join(args.distractor)})" if args.distractor else "")
     gif = write_gif(frames, words, f"{args.out}.gif", fps=world.fps)
     sheet = contact_sheet([(title, frames, words)], f"{args.out}.png")

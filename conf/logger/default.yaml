@@ -1,4 +1,9 @@
-# wandb offline (sync later with `wandb sync <run dir>/wandb/offline-run-*`) and a CSV log.
+# wandb offline (sync later with `wandb sync <run dir>/wandb/offline-run-*`), plus the CSV log
+# of logger=csv.
+defaults:
+  - _self_   # wandb first: Lightning's main logger
+  - csv
+
 wandb:
   _target_: lightning.pytorch.loggers.WandbLogger
   project: mmlang
@@ -6,7 +11,3 @@ wandb:
   save_dir: ${paths.output_dir}
   offline: true
   log_model: false   # log_model=True raises when offline
-csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
-  save_dir: ${paths.output_dir}
-  name: csv

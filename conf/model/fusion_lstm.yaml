@@ -21,6 +21,7 @@ core:
   _partial_: true   # FusionLSTM passes in_features
   hidden_size: 256
   num_layers: 1
+  dropout: 0.0      # between LSTM layers (none with one layer)
 curriculum:
   _target_: mmlang.models.SlotCurriculum
   active_probs: [0.15, 0.45, 0.40]   # exactly 1, 2, 3 active slots

@@ -9,11 +9,12 @@ from mmlang.models import RecurrentCore
 
 
 class GRUCore(RecurrentCore):
-    """One GRU layer; its state is the hidden tensor, so frame-by-frame calls chain."""
+    """GRU layers; the state is the hidden tensor, so frame-by-frame calls chain. Takes the same
+    settings as the LSTM core (``model.core`` in conf/model/fusion_lstm.yaml)."""
 
-    def __init__(self, in_features: int, hidden_size: int = 256, num_layers: int = 1) -> None:
+    def __init__(self, in_features: int, hidden_size: int, num_layers: int, dropout: float) -> None:
         super().__init__(in_features, hidden_size)
-        self.gru = nn.GRU(in_features, hidden_size, num_layers=num_layers, batch_first=True)
+        self.gru = nn.GRU(in_features, hidden_size, num_layers=num_layers, dropout=dropout, batch_first=True)
 
     def forward(self, x: Tensor, state: Tensor | None = None) -> tuple[Tensor, Tensor]:
         return self.gru(x, state)

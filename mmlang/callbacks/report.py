@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 from lightning.pytorch.loggers import WandbLogger  # noqa: E402
 
+from mmlang.keys import MASK, WORD  # noqa: E402
 from mmlang.language import VOCABULARY  # noqa: E402
 from mmlang.metrics import decode_sentences, sentence_text  # noqa: E402
 from mmlang.visualize import accuracy_bars  # noqa: E402
@@ -80,8 +81,8 @@ class StudyReport(L.Callback):
             batch = next(iter(loader)).to(pl_module.device)
             batch = batch[: self.examples_per_set]
             pred = pl_module.predict_sentences(batch)
-            pred_words, pred_len = decode_sentences(pred, batch["mask"])
-            true_words, true_len = decode_sentences(batch["word"], batch["mask"])
+            pred_words, pred_len = decode_sentences(pred, batch[MASK])
+            true_words, true_len = decode_sentences(batch[WORD], batch[MASK])
             for i in range(batch.shape[0]):
                 truth = sentence_text(true_words[i, : true_len[i]].tolist())
                 said = sentence_text(pred_words[i, : pred_len[i]].tolist())

@@ -9,6 +9,7 @@ from typing import Any
 from tensordict import TensorDict
 
 from mmlang.data.conditions import EpisodeSpec
+from mmlang.keys import LENGTH, PIXELS, WORD
 from mmlang.visualize import contact_sheet
 
 CARD_FILE = "card.md"
@@ -31,9 +32,9 @@ def write_card(path: Path, meta: dict[str, Any], td: TensorDict, plan: list[Epis
     samples = _sample_episodes(plan)
     episodes = []
     for e in samples:
-        n = int(td["length"][e.index])
+        n = int(td[LENGTH][e.index])
         title = e.interaction.sentence + (f"  (distractor: {' '.join(e.distractor)})" if e.distractor else "")
-        episodes.append((title, td["pixels"][e.index, :n].numpy(), td["word"][e.index, :n].tolist()))
+        episodes.append((title, td[PIXELS][e.index, :n].numpy(), td[WORD][e.index, :n].tolist()))
     contact_sheet(episodes, path / SHEET_FILE)
 
     spec = meta["spec"]

@@ -14,10 +14,10 @@ import operator
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
+from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, WORD_ID, Appearance, Interaction
 from mmlang.seeding import stable_hash
-from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, VOCABULARY, WORD_ID, sentence_ids
 
 #: Actions a condition may use: every action word except "dropped", which the vocabulary has
 #: but no scripted motion produces.
@@ -33,65 +33,12 @@ TRAINING_SPLITS: tuple[str, ...] = (TRAIN, VAL)
 TEST_SPLITS: tuple[str, ...] = (TEST_CONSTANT_V1, TEST_GENERALIZATION_V1, TEST_CONSTANT_V2, TEST_GENERALIZATION_V2)
 SPLITS: tuple[str, ...] = TRAINING_SPLITS + TEST_SPLITS
 
-#: An object as it appears on the table: (colour, object).
-Appearance = tuple[str, str]
-
 #: Canonical order of interactions: by word ids (action, colour, object).
 _by_ids = operator.attrgetter("ids")
 
 
 class HeldOutLeakError(ValueError):
     """A training or validation set contains a held-out interaction: the study would be void."""
-
-
-class Interaction(NamedTuple):
-    """One interaction, in the teacher's word order: action, colour, object."""
-
-    action: str
-    colour: str
-    obj: str
-
-    @property
-    def sentence(self) -> str:
-        """The teacher's sentence as text, e.g. "pushed left yellow banana"."""
-        return " ".join(self)
-
-    @property
-    def ids(self) -> tuple[int, int, int]:
-        """Word ids of the sentence, in spoken order."""
-        return sentence_ids(*self)
-
-    @property
-    def appearance(self) -> Appearance:
-        """The acted-on object as it looks: (colour, object)."""
-        return self.colour, self.obj
-
-    @classmethod
-    def of(cls, item: Iterable[Any]) -> Interaction:
-        """Interaction from 3 words or 3 word ids (action, colour, object), validated.
-
-        Word ids may be any integer type (Python, numpy or 0-d torch integers), so loaded
-        datasets can be checked without converting them first.
-        """
-        bad = ValueError(f"expected 3 words or 3 word ids (action, colour, object), got {item!r}")
-        try:
-            values = [] if isinstance(item, str) else list(item)
-        except TypeError:
-            raise bad from None
-        if len(values) != 3:
-            raise bad
-        if all(isinstance(w, str) for w in values):
-            words = tuple(values)
-        else:
-            try:
-                ids = [operator.index(w) for w in values]
-            except TypeError:
-                raise bad from None
-            if not all(0 <= i < len(VOCABULARY) for i in ids):
-                raise ValueError(f"word ids {ids} out of range 0..{len(VOCABULARY) - 1}")
-            words = tuple(VOCABULARY[i] for i in ids)
-        sentence_ids(*words)  # raises on a word of the wrong kind, listing the valid ones
-        return cls(*words)
 
 
 def _word_list(value: Any, what: str, allowed: Sequence[str]) -> tuple[str, ...]:

@@ -15,11 +15,7 @@ from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
-
-#: Keys every batch carries besides the ones the model asks for.
-BASE_KEYS = ("word", "mask", "interaction", "distractor", "length")
-#: Keys with one value per episode; all others have a time axis.
-EPISODE_KEYS = frozenset({"interaction", "distractor", "length", "attempts", "checksum", "done"})
+from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH
 
 
 class EpisodeDataset(Dataset):
@@ -45,7 +41,7 @@ def collate_trimmed(batch: TensorDict | list[TensorDict]) -> TensorDict:
     """Stack episodes and drop the padding frames that no episode of the batch uses."""
     if isinstance(batch, list):
         batch = torch.stack(batch)
-    longest = int(batch["length"].max())
+    longest = int(batch[LENGTH].max())
     return TensorDict({k: (v if k in EPISODE_KEYS else v[:, :longest]).clone() for k, v in batch.items()},
                       batch_size=batch.batch_size)
 
@@ -53,29 +49,36 @@ def collate_trimmed(batch: TensorDict | list[TensorDict]) -> TensorDict:
 class StudyDataModule(L.LightningDataModule):
     """Train/val of ``condition`` plus the shared test sets, at the given scale.
 
+    The settings have no defaults here: ``conf/data`` (with ``conf/scale``) is their one
+    source, so a run's results.json records every one of them. ``keys`` and ``features`` are
+    what the model asks for (``mmlang.training.build`` passes them).
+
     Args:
         condition: the data-composition condition (train and val follow its rules).
         episodes: ``{"train": n, "val": n, "test": n}`` episodes per split (test: per test set).
         image: ``{"width": w, "height": h}`` camera resolution.
+        seed: the dataset seed (not the training seed): which episodes each split holds.
         root: cache directory; splits live under content-addressed subdirectories.
         test_sets: which of the four shared test sets to evaluate on.
-        keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``).
+        batch_size, num_workers, pin_memory: the loaders' settings.
+        generation_workers: simulator processes for missing splits (the bytes do not depend on it).
+        max_frames: frames per episode slot (longer episodes are retried).
+        verify: check every episode's checksum when a split is loaded.
         report_training_sets: also evaluate train and val in the test loop (as ``train_final``
             and ``val_final``): the study reports them computed with the final model.
         samples_per_epoch: training episodes drawn per epoch (several shuffled passes when
             larger than the split). Small-scale runs use it to keep the study's epoch-counted
             schedule (LR patience) meaningful.
+        keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``), besides ``BATCH_KEYS``.
         features: per-frame features to cache and serve, by batch key (a frozen backbone's,
             from ``FusionLSTM.cached_features()``): computed once per split in ``prepare_data``,
             stored beside the split, loaded with it.
     """
 
-    def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int = 0,
-                 root: str | Path = "data", test_sets: Sequence[str] = TEST_SPLITS,
-                 keys: Sequence[str] = ("pixels", "joints"), batch_size: int = 32, num_workers: int = 0,
-                 pin_memory: bool = False, generation_workers: int = 1, max_frames: int = 40,
-                 verify: bool = True, report_training_sets: bool = True,
-                 samples_per_epoch: int | None = None,
+    def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int,
+                 root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
+                 generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
+                 samples_per_epoch: int | None, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -89,7 +92,7 @@ class StudyDataModule(L.LightningDataModule):
         self.test_sets = list(test_sets)
         #: Test-loop sets, in ``test_dataloader`` order, with the names their metrics carry.
         self.test_set_names = ([f"{TRAIN}_final", f"{VAL}_final"] if report_training_sets else []) + self.test_sets
-        self.keys = list(dict.fromkeys([*keys, *BASE_KEYS]))
+        self.keys = list(dict.fromkeys([*keys, *BATCH_KEYS]))
         self.batch_size, self.num_workers, self.pin_memory = batch_size, num_workers, pin_memory
         self.generation_workers, self.verify = generation_workers, verify
         if samples_per_epoch is not None and samples_per_epoch < 1:

@@ -23,8 +23,11 @@ from torch import Tensor
 from tqdm.auto import tqdm
 
 from mmlang.data.storage import DATA_DIR, DatasetError, open_split, write_json
+from mmlang.keys import CHECKSUM, DONE, LENGTH, MASK, PIXELS
 
 FEATURES_DIR = "features"
+#: The cache's array of per-frame features (beside its own CHECKSUM and DONE per episode).
+FEATURES = "features"
 INFO_FILE = "features.json"
 CACHE_DTYPE = torch.float16
 
@@ -62,31 +65,31 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
     if (directory / INFO_FILE).exists():
         _check_info(directory, info)
         cache = TensorDict.load_memmap(directory / DATA_DIR)
-        if bool(cache["done"].all()):
+        if bool(cache[DONE].all()):
             return directory
     split = open_split(Path(split_path))
-    n, t = split["mask"].shape
+    n, t = split[MASK].shape
     if not (directory / INFO_FILE).exists():
         directory.mkdir(parents=True, exist_ok=True)
-        TensorDict({"features": torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
-                    "checksum": torch.zeros(n, dtype=torch.int64),
-                    "done": torch.zeros(n, dtype=torch.bool)}, batch_size=[n]).memmap_like(directory / DATA_DIR)
+        TensorDict({FEATURES: torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
+                    CHECKSUM: torch.zeros(n, dtype=torch.int64),
+                    DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]).memmap_like(directory / DATA_DIR)
         write_json(directory / INFO_FILE, info)
     cache = TensorDict.load_memmap(directory / DATA_DIR)
-    todo = [i for i in range(n) if not bool(cache["done"][i])]
+    todo = [i for i in range(n) if not bool(cache[DONE][i])]
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    lengths = split["length"]
+    lengths = split[LENGTH]
     per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
     with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=f"features {Path(split_path).name}",
               unit="frame", disable=not progress, dynamic_ncols=True) as bar:
         for start in range(0, len(todo), per_batch):
             episodes = todo[start:start + per_batch]
-            frames = torch.cat([split["pixels"][i, :int(lengths[i])] for i in episodes])
+            frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
             features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
             for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
-                cache["features"][i, :len(chunk)] = chunk
-                cache["checksum"][i] = _checksum(cache["features"][i])
-                cache["done"][i] = True  # last: an episode counts once all of it is on disk
+                cache[FEATURES][i, :len(chunk)] = chunk
+                cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
+                cache[DONE][i] = True  # last: an episode counts once all of it is on disk
             bar.update(len(frames))
     return directory
 
@@ -107,14 +110,14 @@ def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = 
         raise DatasetError(f"no feature cache at {directory}; {rerun}")
     _check_info(directory, _info(extractor))
     cache = TensorDict.load_memmap(directory / DATA_DIR)
-    if not bool(cache["done"].all()):
+    if not bool(cache[DONE].all()):
         raise DatasetError(f"feature cache {directory} is incomplete; {rerun}")
     if verify:
         for i in range(cache.shape[0]):
-            if _checksum(cache["features"][i]) != int(cache["checksum"][i]):
+            if _checksum(cache[FEATURES][i]) != int(cache[CHECKSUM][i]):
                 raise DatasetError(f"episode {i} of the feature cache {directory} is corrupted (checksum mismatch); "
                                    f"delete {directory} and rerun")
-    return cache["features"]
+    return cache[FEATURES]
 
 
 def with_features(split: TensorDict, split_path: Path, extractors: Mapping[str, FeatureExtractor],

@@ -18,6 +18,7 @@ import time
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +29,6 @@ from tqdm import tqdm
 from mmlang import __version__
 from mmlang.data.card import write_card
 from mmlang.data.conditions import EpisodeSpec, plan_split, split_counts
-from mmlang.language import NA, WORD_ID
 from mmlang.data.storage import (
     META_FILE,
     SPEC_FILE,
@@ -40,8 +40,10 @@ from mmlang.data.storage import (
     open_split,
     write_json,
 )
-from mmlang.sim.tabletop import WorldConfig
-from mmlang.sim.vulkan import RENDERER
+from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
+from mmlang.language import distractor_ids
+from mmlang.sim.vulkan import renderer
+from mmlang.sim.world import WorldConfig
 
 log = logging.getLogger(__name__)
 
@@ -96,16 +98,16 @@ def _render(task: _Task) -> tuple[int, int, int]:
     rec = record(env, controller, episode.interaction, episode.distractor, episode.episode_seed)
     frames, n = rec.frames, rec.frames.shape[0]
     i = episode.index
-    td["pixels"][i, :n] = frames["pixels"]
-    td["joints"][i, :n] = frames["joints"]
-    td["word"][i, :n] = frames["word"]
-    td["mask"][i, :n] = True
-    td["interaction"][i] = torch.tensor(episode.interaction.ids)
-    td["distractor"][i] = torch.tensor([WORD_ID[w] for w in episode.distractor] if episode.distractor else [NA, NA])
-    td["length"][i] = n
-    td["attempts"][i] = rec.attempts
-    td["checksum"][i] = episode_checksum(td, i)
-    td["done"][i] = True  # last: a slot counts only once all of it is on disk
+    td[PIXELS][i, :n] = frames[PIXELS]
+    td[JOINTS][i, :n] = frames[JOINTS]
+    td[WORD][i, :n] = frames[WORD]
+    td[MASK][i, :n] = True
+    td[INTERACTION][i] = torch.tensor(episode.interaction.ids)
+    td[DISTRACTOR][i] = torch.tensor(distractor_ids(episode.distractor))
+    td[LENGTH][i] = n
+    td[ATTEMPTS][i] = rec.attempts
+    td[CHECKSUM][i] = episode_checksum(td, i)
+    td[DONE][i] = True  # last: a slot counts only once all of it is on disk
     return i, n, rec.attempts
 
 
@@ -137,9 +139,9 @@ def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool
     if (path / META_FILE).exists():
         load_split(spec, root, verify=False)  # refuses a mismatching or broken one
         return path
-    if spec.renderer != RENDERER.identity:
+    if spec.renderer != renderer().identity:
         raise DatasetError(f"split {spec.split} asks for pixels rendered by {spec.renderer!r}, but this process "
-                           f"renders with {RENDERER.describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
+                           f"renders with {renderer().describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
                            "or leave SplitSpec.renderer at its default")
     path.parent.mkdir(parents=True, exist_ok=True)
     if not (path / SPEC_FILE).exists():
@@ -147,7 +149,7 @@ def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool
         allocate(spec, path)
         write_json(path / SPEC_FILE, spec.identity())
     plan = plan_split(spec.condition, spec.split, spec.n_episodes, spec.seed)
-    done = open_split(path)["done"].numpy()
+    done = open_split(path)[DONE].numpy()
     todo = [e for e in plan if not done[e.index]]
     if todo and len(todo) < len(plan):
         log.info("resuming %s: %d of %d episodes already on disk", path, len(plan) - len(todo), len(plan))
@@ -174,13 +176,11 @@ def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, 
 
 def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float, workers: int) -> None:
     """Write the metadata (marking the split complete) and the dataset card."""
-    import sapien
-
     td = open_split(path)
-    if not bool(td["done"].all()):
+    if not bool(td[DONE].all()):
         raise DatasetError(f"{path}: some episodes were not written")
-    lengths = td["length"].numpy()
-    attempts = td["attempts"].numpy()
+    lengths = td[LENGTH].numpy()
+    attempts = td[ATTEMPTS].numpy()
     retries: Counter[str] = Counter()
     episodes: Counter[str] = Counter()
     for e, a in zip(plan, attempts):
@@ -192,8 +192,8 @@ def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float
         "counts": split_counts(plan),
         "episodes": spec.n_episodes,
         "image": {"width": spec.world.camera.width, "height": spec.world.camera.height},
-        "renderer": RENDERER.describe(),
-        "versions": {"mmlang": __version__, "sapien": sapien.__version__, "torch": torch.__version__},
+        "renderer": renderer().describe(),
+        "versions": {"mmlang": __version__, "sapien": metadata.version("sapien"), "torch": torch.__version__},
         "episode_length": {"min": int(lengths.min()), "mean": float(lengths.mean()), "max": int(lengths.max())},
         "retries_per_action": {a: {"episodes": episodes[a], "failed_attempts": retries[a],
                                    "failure_rate": retries[a] / (retries[a] + episodes[a])} for a in episodes},

@@ -21,19 +21,16 @@ import torch
 from tensordict import TensorDict
 
 from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, plan_split
-from mmlang.sim.tabletop import CameraConfig, WorldConfig
-from mmlang.sim.vulkan import RENDERER
+from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, SPLIT_KEYS, WORD
+from mmlang.sim.arm import N_ARM_JOINTS
+from mmlang.sim.vulkan import renderer
+from mmlang.sim.world import CameraConfig, WorldConfig
 
 #: Bump when the simulator or the layout changes what a spec's bytes are.
 DATA_FORMAT = 5
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"
-
-
-#: The arrays every split holds (a model may add cached features beside them).
-SPLIT_KEYS = frozenset({"pixels", "joints", "word", "mask", "interaction", "distractor", "length", "attempts",
-                        "checksum", "done"})
 
 
 class DatasetError(RuntimeError):
@@ -52,7 +49,7 @@ class SplitSpec:
     max_frames: int = 40
     #: Which driver renders the pixels (``mmlang.sim.vulkan``): pixels differ between renderers,
     #: so a SwiftShader split is never reused as a lavapipe one.
-    renderer: str = dataclasses.field(default_factory=lambda: RENDERER.identity)
+    renderer: str = dataclasses.field(default_factory=lambda: renderer().identity)
 
     def __post_init__(self) -> None:
         if self.n_episodes < 1:
@@ -80,7 +77,7 @@ class SplitSpec:
 
     def bytes_estimate(self) -> int:
         cam = self.world.camera
-        per_frame = cam.height * cam.width * 3 + 6 * 4 + 8 + 1
+        per_frame = cam.height * cam.width * 3 + N_ARM_JOINTS * 4 + 8 + 1
         return self.n_episodes * (self.max_frames * per_frame + 64)
 
 
@@ -93,16 +90,16 @@ def allocate(spec: SplitSpec, path: Path) -> TensorDict:
     """Preallocate the split's memory-mapped arrays (zeros, no episode done) in ``path``."""
     cam, n, t = spec.world.camera, spec.n_episodes, spec.max_frames
     empty = TensorDict({
-        "pixels": torch.zeros(n, t, cam.height, cam.width, 3, dtype=torch.uint8),
-        "joints": torch.zeros(n, t, 6, dtype=torch.float32),
-        "word": torch.zeros(n, t, dtype=torch.int64),
-        "mask": torch.zeros(n, t, dtype=torch.bool),
-        "interaction": torch.zeros(n, 3, dtype=torch.int64),
-        "distractor": torch.zeros(n, 2, dtype=torch.int64),
-        "length": torch.zeros(n, dtype=torch.int64),
-        "attempts": torch.zeros(n, dtype=torch.int64),
-        "checksum": torch.zeros(n, dtype=torch.int64),
-        "done": torch.zeros(n, dtype=torch.bool),
+        PIXELS: torch.zeros(n, t, cam.height, cam.width, 3, dtype=torch.uint8),
+        JOINTS: torch.zeros(n, t, N_ARM_JOINTS, dtype=torch.float32),
+        WORD: torch.zeros(n, t, dtype=torch.int64),
+        MASK: torch.zeros(n, t, dtype=torch.bool),
+        INTERACTION: torch.zeros(n, 3, dtype=torch.int64),
+        DISTRACTOR: torch.zeros(n, 2, dtype=torch.int64),
+        LENGTH: torch.zeros(n, dtype=torch.int64),
+        ATTEMPTS: torch.zeros(n, dtype=torch.int64),
+        CHECKSUM: torch.zeros(n, dtype=torch.int64),
+        DONE: torch.zeros(n, dtype=torch.bool),
     }, batch_size=[n])
     return empty.memmap_like(path / DATA_DIR)
 
@@ -110,7 +107,7 @@ def allocate(spec: SplitSpec, path: Path) -> TensorDict:
 def episode_checksum(td: TensorDict, index: int) -> int:
     """CRC32 of one episode's frames, joints and words: detects bytes changed on disk."""
     crc = 0
-    for key in ("pixels", "joints", "word"):
+    for key in (PIXELS, JOINTS, WORD):
         crc = zlib.crc32(np.ascontiguousarray(td[key][index].numpy()).tobytes(), crc)
     return crc
 
@@ -147,13 +144,13 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
         raise DatasetError(f"dataset at {path} is incomplete (generation was interrupted); rerun the same "
                            "generation command to resume it")
     td = open_split(path)
-    if td.batch_size != torch.Size([spec.n_episodes]) or not bool(td["done"].all()):
+    if td.batch_size != torch.Size([spec.n_episodes]) or not bool(td[DONE].all()):
         raise DatasetError(f"dataset at {path} has missing episodes; {regenerate}")
     if verify:
         for i in range(spec.n_episodes):
-            if episode_checksum(td, i) != int(td["checksum"][i]):
+            if episode_checksum(td, i) != int(td[CHECKSUM][i]):
                 raise DatasetError(f"episode {i} of {path} is corrupted (checksum mismatch); {regenerate}")
     if spec.split not in TEST_SPLITS:
-        assert_no_held_out(spec.condition, td["interaction"].tolist())
+        assert_no_held_out(spec.condition, td[INTERACTION].tolist())
     return td
 

@@ -14,11 +14,12 @@ from tensordict import TensorDict, TensorDictBase
 
 from mmlang.envs.scripted import ScriptedController
 from mmlang.envs.tabletop_env import TabletopEnv
-from mmlang.language import NA, WORD_ID, sentence_ids
+from mmlang.keys import DISTRACTOR, EPISODE_SEED, GRIPPER, INTERACTION, JOINTS, OBJECT_POSE, PIXELS, SUCCESS, WORD
+from mmlang.language import Appearance, distractor_ids, sentence_ids
 from mmlang.seeding import stable_hash
 
 #: Per-frame keys kept in a recorded episode.
-FRAME_KEYS = ("pixels", "joints", "gripper", "word", "object_pose")
+FRAME_KEYS = (PIXELS, JOINTS, GRIPPER, WORD, OBJECT_POSE)
 
 
 class InteractionFailed(RuntimeError):
@@ -40,19 +41,19 @@ def attempt_seed(episode_seed: int, attempt: int) -> int:
 
 
 def record(env: TabletopEnv, controller: ScriptedController, interaction: Sequence[str],
-           distractor: tuple[str, str] | None = None, episode_seed: int = 0,
+           distractor: Appearance | None = None, episode_seed: int = 0,
            max_attempts: int = 20) -> Recording:
     """Record one interaction; raises ``InteractionFailed`` after ``max_attempts`` failures."""
     ids = torch.tensor(sentence_ids(*interaction), dtype=torch.int64)
-    distractor_ids = torch.tensor([WORD_ID[w] for w in distractor] if distractor else [NA, NA], dtype=torch.int64)
+    distractor_words = torch.tensor(distractor_ids(distractor), dtype=torch.int64)
     failures: list[str] = []
     for attempt in range(max_attempts):
-        start = TensorDict({"interaction": ids, "distractor": distractor_ids,
-                            "episode_seed": torch.tensor(attempt_seed(episode_seed, attempt))}, batch_size=[])
+        start = TensorDict({INTERACTION: ids, DISTRACTOR: distractor_words,
+                            EPISODE_SEED: torch.tensor(attempt_seed(episode_seed, attempt))}, batch_size=[])
         rollout = env.rollout(env.max_frames, controller, tensordict=env.reset(start), auto_reset=False,
                               break_when_any_done=True)
         last = rollout[-1]["next"]
-        if bool(last["success"].item()) and bool(last["terminated"].item()):
+        if bool(last[SUCCESS].item()) and bool(last["terminated"].item()):
             frames = torch.cat([rollout[:1].select(*FRAME_KEYS), rollout["next"].select(*FRAME_KEYS)], dim=0)
             return Recording(frames=frames, attempts=attempt + 1, failures=failures)
         failures.append(env.failure_reason or "episode truncated")

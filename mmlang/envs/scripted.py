@@ -10,10 +10,11 @@ import torch
 from tensordict import TensorDictBase
 
 from mmlang.actions import Action, Target, Waypoint, action_for
+from mmlang.keys import FRAME, GRIPPER, INTERACTION, JOINTS, OBJECT_POSE
 from mmlang.language import VOCABULARY
 from mmlang.sim.objects import object_geometry
 from mmlang.sim.robot import ArmKinematics, IKError, top_down_tcp
-from mmlang.sim.tabletop import WorldConfig
+from mmlang.sim.world import WorldConfig
 
 
 def target_from_state(object_pose: np.ndarray, object_word: str, left: np.ndarray) -> Target:
@@ -71,14 +72,14 @@ class ScriptedController:
         actions = torch.zeros(flat.shape[0], 7, dtype=torch.float32)
         done = torch.zeros(flat.shape[0], 1, dtype=torch.bool)
         for b in range(flat.shape[0]):
-            frame = int(flat["frame"][b])
+            frame = int(flat[FRAME][b])
             if frame == 0 or b not in self._plans:
-                interaction = flat["interaction"][b].tolist()
-                target = target_from_state(flat["object_pose"][b, 0].double().numpy(), VOCABULARY[interaction[2]],
+                interaction = flat[INTERACTION][b].tolist()
+                target = target_from_state(flat[OBJECT_POSE][b, 0].double().numpy(), VOCABULARY[interaction[2]],
                                            self.world.left_direction)
-                start_q = np.radians(flat["joints"][b].double().numpy())
+                start_q = np.radians(flat[JOINTS][b].double().numpy())
                 self._plans[b] = self.plan(action_for(VOCABULARY[interaction[0]]), target, start_q,
-                                           float(flat["gripper"][b, 0]))
+                                           float(flat[GRIPPER][b, 0]))
             arm, opening = self._plans[b]
             i = min(frame, len(arm) - 1)
             actions[b, :6] = torch.from_numpy(arm[i])

@@ -14,30 +14,53 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Binary, Bounded, Composite, Unbounded
+from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from mmlang.actions import Outcome, action_for
 from mmlang.actions.grasp import PickUp
 from mmlang.envs.scripted import joint_trajectory, target_from_state
-from mmlang.language import NA, VOCABULARY, WORD_ID, sentence_ids, speech_schedule
+from mmlang.keys import (
+    DISTRACTOR,
+    EPISODE_SEED,
+    FRAME,
+    GRIPPER,
+    INTERACTION,
+    JOINTS,
+    OBJECT_POSE,
+    PIXELS,
+    SUCCESS,
+    WORD,
+)
+from mmlang.language import (
+    NA,
+    OBJECT_WORDS,
+    VOCABULARY,
+    Appearance,
+    Interaction,
+    distractor_from_ids,
+    distractor_ids,
+    sentence_ids,
+    speech_schedule,
+)
+from mmlang.sim.arm import ARM_JOINTS, JOINT_LIMITS_DEG, MAX_OPENING
 from mmlang.sim.objects import COLOURS, object_names
-from mmlang.sim.robot import ARM_JOINTS, FINGER_MIN_GAP, FINGER_TRAVEL, ArmKinematics, IKError, top_down_tcp
-from mmlang.sim.tabletop import Tabletop, WorldConfig, sample_placements
+from mmlang.sim.robot import ArmKinematics, IKError, top_down_tcp
+from mmlang.sim.tabletop import Tabletop, sample_placements
+from mmlang.sim.world import WorldConfig
 
 log = logging.getLogger(__name__)
 
-Interaction = tuple[str, str, str]
-MAX_OPENING = FINGER_MIN_GAP + 2 * FINGER_TRAVEL
 
 
-def _validated(interaction: Sequence[str]) -> Interaction:
-    action, colour, obj = interaction
-    sentence_ids(action, colour, obj)  # raises with the valid names
-    action_for(action)
-    if obj not in object_names():
-        raise ValueError(f"no mesh builder for object {obj!r}; objects with meshes: {', '.join(object_names())}")
-    return action, colour, obj
+def _validated(interaction: Sequence[str] | Sequence[int]) -> Interaction:
+    """The interaction (words or word ids), checked against the vocabulary, the scripted
+    actions and the object meshes."""
+    checked = Interaction.of(interaction)  # raises with the valid words
+    action_for(checked.action)
+    if checked.obj not in object_names():
+        raise ValueError(f"no mesh builder for object {checked.obj!r}; objects with meshes: {', '.join(object_names())}")
+    return checked
 
 
 class TabletopEnv(EnvBase):
@@ -50,6 +73,33 @@ class TabletopEnv(EnvBase):
         distractor: whether episodes drawn by the env show a second object.
         max_frames: safety limit on an episode's length.
         seed: seed of the env's own draws (``set_seed`` changes it).
+
+    Specs:
+        observation (one camera frame; key names in ``mmlang.keys``):
+            pixels ``Bounded`` uint8 ``[H, W, 3]``; joints ``Bounded`` float32 ``[6]``, the
+            six joint readings in degrees within the arm's limits (the study's unit, stored
+            as is in every dataset); gripper ``Unbounded`` ``[1]``, finger-pad gap in metres;
+            word ``Categorical(21)``, the teacher's word this frame (n/a while the arm moves);
+            interaction ``Categorical(21)`` ``[3]`` and distractor ``Categorical(21)`` ``[2]``
+            (n/a, n/a for none), word ids; frame, episode_seed ``Unbounded`` int64;
+            object_pose ``Unbounded`` ``[2, 7]`` (position, quaternion wxyz; zeros when absent);
+            success ``Binary`` ``[1]``, the action's judged outcome once the sentence ends.
+        action: action ``Bounded`` float32 ``[7]``, the six joint drive targets in radians
+            (the unit of SAPIEN's drives and of the IK) and the gripper opening in metres;
+            motion_done ``Binary`` ``[1]``, the policy's signal that its motion is over.
+        reward: ``[1]``, 1.0 from the frame the interaction is judged a success.
+        done: done = terminated (the sentence was spoken) or truncated (``max_frames``).
+
+    Examples:
+        >>> from mmlang.envs import ScriptedController, TabletopEnv
+        >>> from mmlang.sim.world import CameraConfig, WorldConfig
+        >>> world = WorldConfig(camera=CameraConfig(width=64, height=36))
+        >>> env = TabletopEnv(world, interactions=[("pushed left", "red", "ring")])
+        >>> rollout = env.rollout(env.max_frames, ScriptedController(world), break_when_any_done=True)
+        >>> rollout["next", "pixels"].shape[-3:]
+        torch.Size([36, 64, 3])
+        >>> bool(rollout[-1]["next", "terminated"]), bool(rollout[-1]["next", "success"])
+        (True, True)
     """
 
     def __init__(self, world: WorldConfig | None = None, interactions: Sequence[Sequence[str]] | None = None,
@@ -58,7 +108,7 @@ class TabletopEnv(EnvBase):
         self.world = world or WorldConfig()
         if interactions is None:
             interactions = [(a, c, o) for a in ("pushed left", "pushed right", "picked up", "put down")
-                            for c in COLOURS for o in VOCABULARY[6:15]]
+                            for c in COLOURS for o in OBJECT_WORDS]
         self.interactions = [_validated(i) for i in interactions]
         if not self.interactions:
             raise ValueError("interactions is empty; give at least one (action, colour, object) triple")
@@ -75,22 +125,24 @@ class TabletopEnv(EnvBase):
     def _make_specs(self) -> None:
         cam = self.world.camera
         n_words = len(VOCABULARY)
+        # The command is in the simulator's units (radians, metres); the readings in the study's (degrees).
         lows = torch.tensor([lo for *_, lo, _ in ARM_JOINTS] + [0.0], dtype=torch.float32)
         highs = torch.tensor([hi for *_, hi in ARM_JOINTS] + [MAX_OPENING], dtype=torch.float32)
-        self.observation_spec = Composite(
-            pixels=Bounded(0, 255, shape=(cam.height, cam.width, 3), dtype=torch.uint8),
-            joints=Unbounded(shape=(6,), dtype=torch.float32),
-            gripper=Unbounded(shape=(1,), dtype=torch.float32),
-            word=Bounded(0, n_words - 1, shape=(), dtype=torch.int64),
-            frame=Unbounded(shape=(), dtype=torch.int64),
-            interaction=Bounded(0, n_words - 1, shape=(3,), dtype=torch.int64),
-            distractor=Bounded(0, n_words - 1, shape=(2,), dtype=torch.int64),
-            object_pose=Unbounded(shape=(2, 7), dtype=torch.float32),
-            episode_seed=Unbounded(shape=(), dtype=torch.int64),
-            success=Binary(n=1, shape=(1,), dtype=torch.bool),
-        )
+        limits_deg = torch.tensor(JOINT_LIMITS_DEG, dtype=torch.float32)
+        self.observation_spec = Composite({
+            PIXELS: Bounded(0, 255, shape=(cam.height, cam.width, 3), dtype=torch.uint8),
+            JOINTS: Bounded(limits_deg[:, 0], limits_deg[:, 1], shape=(len(ARM_JOINTS),), dtype=torch.float32),
+            GRIPPER: Unbounded(shape=(1,), dtype=torch.float32),
+            WORD: Categorical(n_words, shape=(), dtype=torch.int64),
+            FRAME: Unbounded(shape=(), dtype=torch.int64),
+            INTERACTION: Categorical(n_words, shape=(3,), dtype=torch.int64),
+            DISTRACTOR: Categorical(n_words, shape=(2,), dtype=torch.int64),
+            OBJECT_POSE: Unbounded(shape=(2, 7), dtype=torch.float32),
+            EPISODE_SEED: Unbounded(shape=(), dtype=torch.int64),
+            SUCCESS: Binary(n=1, shape=(1,), dtype=torch.bool),
+        })
         self.action_spec = Composite(
-            action=Bounded(lows, highs, shape=(7,), dtype=torch.float32),
+            action=Bounded(lows, highs, shape=(len(ARM_JOINTS) + 1,), dtype=torch.float32),
             motion_done=Binary(n=1, shape=(1,), dtype=torch.bool),
         )
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
@@ -101,26 +153,24 @@ class TabletopEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         self._rng = np.random.default_rng(seed)
 
-    def _draw_episode(self) -> tuple[Interaction, tuple[str, str] | None, int]:
+    def _draw_episode(self) -> tuple[Interaction, Appearance | None, int]:
         interaction = self.interactions[self._rng.integers(len(self.interactions))]
         distractor = None
         if self.distractor:
             while distractor is None or distractor == interaction[1:]:
-                distractor = (str(self._rng.choice(list(COLOURS))), str(self._rng.choice(VOCABULARY[6:15])))
+                distractor = (str(self._rng.choice(list(COLOURS))), str(self._rng.choice(OBJECT_WORDS)))
         return interaction, distractor, int(self._rng.integers(2**62))
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         if tensordict is not None and "interaction" in tensordict.keys():
-            ids = tensordict["interaction"].tolist()
-            interaction = _validated([VOCABULARY[i] for i in ids])
-            d = tensordict.get("distractor", torch.zeros(2, dtype=torch.int64)).tolist()
-            distractor = (VOCABULARY[d[0]], VOCABULARY[d[1]]) if d[1] != NA else None
-            seed = int(tensordict.get("episode_seed", torch.tensor(0)))
+            interaction = _validated(tensordict[INTERACTION].tolist())
+            distractor = distractor_from_ids(tensordict.get(DISTRACTOR, torch.tensor([NA, NA])).tolist())
+            seed = int(tensordict.get(EPISODE_SEED, torch.tensor(0)))
         else:
             interaction, distractor, seed = self._draw_episode()
         return self.start_episode(interaction, distractor, seed)
 
-    def start_episode(self, interaction: Sequence[str], distractor: tuple[str, str] | None,
+    def start_episode(self, interaction: Sequence[str], distractor: Appearance | None,
                       episode_seed: int) -> TensorDictBase:
         """Set the world up for one interaction; everything random derives from ``episode_seed``."""
         action_word, colour, obj = _validated(interaction)
@@ -138,8 +188,7 @@ class TabletopEnv(EnvBase):
             self._pick_up_unrecorded(obj)
         self._interaction = interaction
         self._ids = torch.tensor(sentence_ids(action_word, colour, obj), dtype=torch.int64)
-        self._distractor_ids = torch.tensor(
-            [WORD_ID[distractor[0]], WORD_ID[distractor[1]]] if distractor else [NA, NA], dtype=torch.int64)
+        self._distractor_ids = torch.tensor(distractor_ids(distractor), dtype=torch.int64)
         self._seed = episode_seed
         self._frame = 0
         self._speech: list[int] = []
@@ -203,14 +252,14 @@ class TabletopEnv(EnvBase):
         object_poses = tt.object_poses()
         poses[: len(object_poses)] = object_poses
         return TensorDict({
-            "pixels": torch.from_numpy(tt.render()),
-            "joints": torch.from_numpy(np.degrees(tt.arm_angles()).astype(np.float32)),
-            "gripper": torch.tensor([tt.gripper_opening()], dtype=torch.float32),
-            "word": torch.tensor(word, dtype=torch.int64),
-            "frame": torch.tensor(self._frame, dtype=torch.int64),
-            "interaction": self._ids.clone(),
-            "distractor": self._distractor_ids.clone(),
-            "object_pose": torch.from_numpy(poses),
-            "episode_seed": torch.tensor(self._seed, dtype=torch.int64),
-            "success": torch.tensor([self._success]),
+            PIXELS: torch.from_numpy(tt.render()),
+            JOINTS: torch.from_numpy(np.degrees(tt.arm_angles()).astype(np.float32)),
+            GRIPPER: torch.tensor([tt.gripper_opening()], dtype=torch.float32),
+            WORD: torch.tensor(word, dtype=torch.int64),
+            FRAME: torch.tensor(self._frame, dtype=torch.int64),
+            INTERACTION: self._ids.clone(),
+            DISTRACTOR: self._distractor_ids.clone(),
+            OBJECT_POSE: torch.from_numpy(poses),
+            EPISODE_SEED: torch.tensor(self._seed, dtype=torch.int64),
+            SUCCESS: torch.tensor([self._success]),
         }, batch_size=[])

@@ -5,6 +5,7 @@ they write) are summarised together."""
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import statistics
@@ -19,7 +20,11 @@ from mmlang.visualize import accuracy_bars
 #: the seed, names and places, and settings that change how a run executes but not its numbers
 #: (loader and generation processes; generated data are byte-identical for any worker count).
 REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root", "grid",
-               "data.num_workers", "data.pin_memory", "data.generation_workers")
+               "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify")
+#: Config keys added to ``conf/`` after runs were recorded, with the value the code then used
+#: for every run: a results.json without the key is read as having that value, so moving a
+#: setting from a Python default into the YAML does not orphan finished runs.
+ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0}
 
 
 @dataclass(frozen=True)
@@ -81,7 +86,21 @@ def differing_keys(reference: dict[str, Any], run: dict[str, Any], may_differ: S
             return True
         return own_path(a, reference) and own_path(b, run)
 
-    return [k for k, a, b in _differences(reference["config"], run["config"]) if not allowed(k, a, b)]
+    return [k for k, a, b in _differences(_with_added_keys(reference["config"]), _with_added_keys(run["config"]))
+            if not allowed(k, a, b)]
+
+
+def _with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` with every ``ADDED_KEYS`` entry it lacks (where its parent exists)."""
+    config = copy.deepcopy(config)
+    for dotted, value in ADDED_KEYS.items():
+        *parents, leaf = dotted.split(".")
+        node = config
+        for key in parents:
+            node = node.get(key) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.setdefault(leaf, value)
+    return config
 
 
 def check_repeats(runs: list[dict[str, Any]]) -> None:

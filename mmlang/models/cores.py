@@ -33,9 +33,10 @@ class RecurrentCore(nn.Module):
 
 
 class LSTMCore(RecurrentCore):
-    """The study's core: LSTM layers of ``hidden_size`` units (one layer of 256 in the study)."""
+    """The study's core: LSTM layers of ``hidden_size`` units (one layer of 256 in the study),
+    ``dropout`` between layers."""
 
-    def __init__(self, in_features: int, hidden_size: int = 256, num_layers: int = 1, dropout: float = 0.0) -> None:
+    def __init__(self, in_features: int, hidden_size: int, num_layers: int, dropout: float) -> None:
         super().__init__(in_features, hidden_size)
         self.lstm = nn.LSTM(in_features, hidden_size, num_layers=num_layers, dropout=dropout, batch_first=True)
 

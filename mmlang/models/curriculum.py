@@ -20,9 +20,6 @@ MASK_NEURON_SLOTS: tuple[str, ...] = ("object", "colour", "action")
 #: For each mask neuron, the index of its slot in ``SLOTS``.
 MASK_NEURON_INDEX: tuple[int, ...] = tuple(SLOTS.index(slot) for slot in MASK_NEURON_SLOTS)
 
-#: Probability of exactly 1, 2 and 3 active slots (the study's 15/45/40 %).
-STUDY_ACTIVE_PROBS: tuple[float, float, float] = (0.15, 0.45, 0.40)
-
 
 def all_slots(batch_size: int, device: torch.device | str | None = None) -> Tensor:
     """The evaluation mask: every slot active, ``[batch_size, 3]``."""
@@ -42,13 +39,14 @@ def mask_words(words: Tensor, slot_mask: Tensor) -> Tensor:
 class SlotCurriculum:
     """Draws one mask configuration per sentence: how many slots are active, then which.
 
-    The number of active slots k is drawn with ``active_probs`` (for k = 1, 2, 3); the k slots
+    The number of active slots k is drawn with ``active_probs`` (for k = 1, 2, 3; the study's
+    15/45/40 % are in ``conf/model/fusion_lstm.yaml``, their one source); the k slots
     are uniform among the subsets of that size. A dedicated generator keeps the draws
     independent of other randomness (dropout, shuffling); it is seeded with ``seed``, or
     with ``torch.initial_seed()`` at the first draw (so ``lightning.seed_everything`` fixes it).
     """
 
-    def __init__(self, active_probs: Sequence[float] = STUDY_ACTIVE_PROBS, seed: int | None = None) -> None:
+    def __init__(self, active_probs: Sequence[float], seed: int | None) -> None:
         probs = torch.tensor([float(p) for p in active_probs])
         if probs.shape != (len(SLOTS),) or (probs < 0).any() or abs(float(probs.sum()) - 1) > 1e-6:
             raise ValueError(f"active_probs must be {len(SLOTS)} probabilities summing to 1, got {list(active_probs)}")

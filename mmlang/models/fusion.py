@@ -25,15 +25,14 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 from torch.optim import Optimizer
 
+from mmlang.keys import INTERACTION, MASK, SLOT_MASK, TARGET_KEYS, WORD, WORD_INPUT
 from mmlang.language import NA, VOCABULARY
 from mmlang.metrics import LanguageMetrics, decode_sentences, frame_accuracy
-from mmlang.models.cores import LSTMCore, RecurrentCore
+from mmlang.models.cores import RecurrentCore
 from mmlang.models.curriculum import SlotCurriculum, all_slots, mask_words
-from mmlang.models.encoders import NO_WORD, SLOT_MASK_KEY, WORD_INPUT_KEY, Encoder
+from mmlang.models.encoders import NO_WORD, Encoder
 
 MODES: tuple[str, ...] = ("free_running", "teacher_forced", "no_language")
-#: Batch keys the module itself reads, besides the encoders' inputs.
-TARGET_KEYS: tuple[str, ...] = ("word", "mask", "interaction")
 
 Batch = TensorDictBase | Mapping[str, Tensor]
 
@@ -42,12 +41,15 @@ class FusionLSTM(L.LightningModule):
     """Encoders (any subset of modalities) concatenated into a recurrent core, a linear head to
     the 21 words, cross-entropy over valid frames, the study's slot curriculum in training.
 
+    Every hyperparameter comes from ``conf/model/fusion_lstm.yaml`` (no defaults here: the
+    YAML is their one source, and results.json records it whole).
+
     Args:
         encoders: ``Encoder`` modules by name (a list is named "0", "1", ...); the core's input
             size is the sum of their ``out_features``, in this order. ``None`` entries are
             dropped, so a config removes a modality with ``encoders: {joints: null}``.
         core: builds the core from ``in_features=`` (a ``RecurrentCore`` subclass or a partial).
-        curriculum: the training mask draws; ``None`` is the study's 15/45/40 %.
+        curriculum: the training mask draws (the study's: 15/45/40 % for 1/2/3 slots).
         optimizer: builds the optimizer from the trainable parameters.
         scheduler: builds the LR scheduler from the optimizer (``None``: none); it is stepped
             each epoch on ``monitor``.
@@ -59,14 +61,14 @@ class FusionLSTM(L.LightningModule):
     def __init__(
         self,
         encoders: Mapping[str, Encoder] | Sequence[Encoder],
-        core: Callable[..., RecurrentCore] = partial(LSTMCore, hidden_size=256),
-        curriculum: SlotCurriculum | None = None,
-        optimizer: Callable[[Iterable[nn.Parameter]], Optimizer] = partial(torch.optim.Adam, lr=1e-3),
-        scheduler: Callable[[Optimizer], Any] | None = partial(torch.optim.lr_scheduler.ReduceLROnPlateau, mode="max", factor=0.1, patience=5),
-        monitor: str = "val/free_running/sentence_acc",
-        val_modes: Sequence[str] = ("free_running",),
-        test_modes: Sequence[str] = ("free_running",),
-        test_set_names: Sequence[str] | None = None,
+        core: Callable[..., RecurrentCore],
+        curriculum: SlotCurriculum,
+        optimizer: Callable[[Iterable[nn.Parameter]], Optimizer],
+        scheduler: Callable[[Optimizer], Any] | None,
+        monitor: str,
+        val_modes: Sequence[str],
+        test_modes: Sequence[str],
+        test_set_names: Sequence[str] | None,
     ) -> None:
         super().__init__()
         self.save_hyperparameters(ignore=["encoders", "core", "curriculum", "optimizer", "scheduler"])
@@ -78,12 +80,12 @@ class FusionLSTM(L.LightningModule):
         self.in_features = sum(e.out_features for e in named.values())
         self.core = core(in_features=self.in_features)
         self.head = nn.Linear(self.core.out_features, len(VOCABULARY))
-        self.curriculum = curriculum if curriculum is not None else SlotCurriculum()
+        self.curriculum = curriculum
         self.optimizer_factory, self.scheduler_factory, self.monitor = optimizer, scheduler, monitor
         self.val_modes, self.test_modes = _check_modes(val_modes), _check_modes(test_modes)
         self.test_set_names = list(test_set_names) if test_set_names is not None else None
         #: Encoders fed with the network's own words: stepped frame by frame when free-running.
-        self.feedback_encoders = [n for n, e in named.items() if WORD_INPUT_KEY in e.in_keys]
+        self.feedback_encoders = [n for n, e in named.items() if WORD_INPUT in e.in_keys]
         #: Computed metrics of the last evaluation of each set: ``results[set][mode][metric]``
         #: (scalars, ``interaction_acc/...`` and the ``confusion`` matrix). Filled at the end of
         #: each validation/test epoch, so callbacks read it in ``on_validation_end``/``on_test_end``.
@@ -94,7 +96,7 @@ class FusionLSTM(L.LightningModule):
     @property
     def batch_keys(self) -> list[str]:
         """The data set keys a batch must carry for this model (a loader may load only these)."""
-        provided = {WORD_INPUT_KEY, SLOT_MASK_KEY}
+        provided = {WORD_INPUT, SLOT_MASK}
         keys = [k for e in self.encoders.values() for k in e.in_keys if k not in provided]
         return list(dict.fromkeys([*keys, *TARGET_KEYS]))
 
@@ -107,31 +109,31 @@ class FusionLSTM(L.LightningModule):
 
     def forward(self, batch: Batch, mode: str = "teacher_forced", slot_mask: Tensor | None = None) -> Tensor:
         """Word logits ``[B, T, 21]`` in language ``mode``; ``slot_mask`` ``[B, 3]`` (``SLOTS``
-        order) defaults to all slots active. Only ``teacher_forced`` reads ``batch["word"]``."""
-        batch_size, frames = batch["mask"].shape
+        order) defaults to all slots active. Only ``teacher_forced`` reads ``batch[WORD]``."""
+        batch_size, frames = batch[MASK].shape
         if slot_mask is None:
             slot_mask = all_slots(batch_size, self.device)
         if mode == "free_running" and self.feedback_encoders:
             return self._free_running(batch, slot_mask)
         if mode == "teacher_forced":
-            heard = mask_words(batch["word"], slot_mask)
+            heard = mask_words(batch[WORD], slot_mask)
             word_input = torch.cat([torch.full_like(heard[:, :1], NA), heard[:, :-1]], dim=1)
         elif mode in MODES:  # no_language, or free_running with nothing to feed back
             word_input = torch.full((batch_size, frames), NO_WORD, dtype=torch.long, device=self.device)
         else:
             raise ValueError(f"unknown language mode {mode!r}; valid: {', '.join(MODES)}")
-        extra = {WORD_INPUT_KEY: word_input, SLOT_MASK_KEY: slot_mask.unsqueeze(1).expand(-1, frames, -1)}
+        extra = {WORD_INPUT: word_input, SLOT_MASK: slot_mask.unsqueeze(1).expand(-1, frames, -1)}
         x = torch.cat([self._encode(name, batch, extra) for name in self.encoders], dim=-1)
         return self.head(self.core(x)[0])
 
     def _free_running(self, batch: Batch, slot_mask: Tensor) -> Tensor:
         """Frame by frame, feeding back the previous frame's predicted word (n/a at t = 0)."""
-        batch_size, frames = batch["mask"].shape
+        batch_size, frames = batch[MASK].shape
         static = {n: self._encode(n, batch, {}) for n in self.encoders if n not in self.feedback_encoders}
         word = torch.full((batch_size, 1), NA, dtype=torch.long, device=self.device)
         state, steps = None, []
         for t in range(frames):
-            extra = {WORD_INPUT_KEY: word, SLOT_MASK_KEY: slot_mask.unsqueeze(1)}
+            extra = {WORD_INPUT: word, SLOT_MASK: slot_mask.unsqueeze(1)}
             x = torch.cat(
                 [static[n][:, t : t + 1] if n in static else self._encode(n, batch, extra, slice(t, t + 1)) for n in self.encoders],
                 dim=-1,
@@ -149,15 +151,15 @@ class FusionLSTM(L.LightningModule):
     @torch.no_grad()
     def predict_sentences(self, batch: Batch, mode: str = "free_running", slot_mask: Tensor | None = None) -> Tensor:
         """Predicted word id per frame ``[B, T]`` (decode with ``mmlang.metrics.decode_sentences``
-        and ``batch["mask"]``). Call it in eval mode, as the evaluation hooks are."""
+        and ``batch[MASK]``). Call it in eval mode, as the evaluation hooks are."""
         return self(batch, mode, slot_mask).argmax(dim=-1)
 
     # ----------------------------------------------------------------- Lightning hooks
 
     def training_step(self, batch: Batch, batch_idx: int) -> Tensor:
-        mask = batch["mask"]
+        mask = batch[MASK]
         slot_mask = self.curriculum.draw(mask.shape[0], self.device)
-        target = mask_words(batch["word"], slot_mask)
+        target = mask_words(batch[WORD], slot_mask)
         logits = self(batch, "teacher_forced", slot_mask)
         loss = F.cross_entropy(logits[mask], target[mask])
         log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0])
@@ -194,7 +196,7 @@ class FusionLSTM(L.LightningModule):
     def predict_step(self, batch: Batch, batch_idx: int, dataloader_idx: int = 0) -> dict[str, Tensor]:
         """Free-running predictions: frame-wise ``pred``, decoded ``words`` (PAD-filled), ``lengths``."""
         pred = self.predict_sentences(batch)
-        words, lengths = decode_sentences(pred, batch["mask"])
+        words, lengths = decode_sentences(pred, batch[MASK])
         return {"pred": pred, "words": words, "lengths": lengths}
 
     def configure_optimizers(self) -> Any:
@@ -215,8 +217,8 @@ class FusionLSTM(L.LightningModule):
 
     def _evaluate(self, batch: Batch, set_name: str, modes: Sequence[str]) -> None:
         """All slots active, so the target is the teacher's word itself."""
-        mask, target = batch["mask"], batch["word"]
-        interaction = batch["interaction"] if "interaction" in batch.keys() else None
+        mask, target = batch[MASK], batch[WORD]
+        interaction = batch[INTERACTION] if INTERACTION in batch.keys() else None
         for mode in modes:
             logits = self(batch, mode)
             loss = F.cross_entropy(logits[mask], target[mask])

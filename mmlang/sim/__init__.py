@@ -1,9 +1,7 @@
-"""The SAPIEN tabletop world. Importing this package selects the Vulkan driver first."""
+"""The SAPIEN tabletop world.
 
-from mmlang.sim.vulkan import RENDERER  # noqa: F401  (must run before sapien is imported)
-
-import sapien  # noqa: E402
-import sapien.physx  # noqa: E402,F401
-import sapien.render  # noqa: E402,F401
-
-__all__ = ["RENDERER", "sapien"]
+Only ``engine`` and the modules built on it (``objects``, ``robot``, ``tabletop``) import
+SAPIEN. ``world`` (the settings that describe a world), ``arm`` (the arm's published numbers)
+and ``vulkan`` (which driver renders) are plain, so the data and model sides use them without
+starting a simulator.
+"""

@@ -25,7 +25,7 @@ import numpy as np
 import trimesh
 
 from mmlang.language import COLOUR_WORDS, OBJECT_WORDS
-from mmlang.sim import sapien
+from mmlang.sim.engine import sapien
 
 RGB = tuple[float, float, float]
 

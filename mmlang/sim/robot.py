@@ -13,27 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mmlang.sim import sapien
-
-#: (offset parent->child in metres, rotation axis, lower limit, upper limit), from the URDF.
-ARM_JOINTS: tuple[tuple[tuple[float, float, float], str, float, float], ...] = (
-    ((0.0, 0.0, 0.126), "z", -math.pi, math.pi),
-    ((0.0, 0.069, 0.033), "y", -math.pi / 2, math.pi / 2),
-    ((0.030, -0.0115, 0.264), "y", -math.pi / 2, 3 * math.pi / 4),
-    ((0.195, -0.0575, 0.030), "x", -math.pi, math.pi),
-    ((0.063, 0.045, 0.0), "y", -math.pi / 2, math.pi / 2),
-    ((0.123, -0.045, 0.0), "x", -math.pi, math.pi),
-)
-N_ARM_JOINTS = len(ARM_JOINTS)
-
-#: Tool centre point (between the finger pads) along the flange's x axis.
-TCP_OFFSET = 0.115
-FINGER_LENGTH = 0.05
-FINGER_THICKNESS = 0.008
-FINGER_DEPTH = 0.022
-#: Per-finger travel: 0 = closed (pads 1 cm apart), max = open (about 9 cm apart).
-FINGER_TRAVEL = 0.04
-FINGER_MIN_GAP = 0.01
+from mmlang.sim.arm import ARM_JOINTS, FINGER_DEPTH, FINGER_LENGTH, FINGER_MIN_GAP, FINGER_THICKNESS, FINGER_TRAVEL, N_ARM_JOINTS, TCP_OFFSET
+from mmlang.sim.engine import sapien
 
 LINK_COLOUR = (0.55, 0.57, 0.6, 1.0)
 JOINT_COLOUR = (0.15, 0.15, 0.17, 1.0)

@@ -12,13 +12,14 @@ SAPIEN needs a Vulkan device. The order of preference:
 "Accepts" is checked, not guessed from a version: a short subprocess asks SAPIEN for a device
 through that ICD. The answer is cached per (ICD file, driver library, SAPIEN version), so the
 check costs about two seconds once per machine, not per process. Pixels differ between
-renderers, so ``RENDERER_ID`` (kind and Vulkan API version of the driver) is part of every
-dataset's identity.
+renderers, so ``renderer().identity`` (kind and Vulkan API version of the driver) is part of
+every dataset's identity.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import glob
 import hashlib
 import json
@@ -199,4 +200,8 @@ def quiet_driver_stderr() -> Iterator[None]:
                 sys.stderr.flush()
 
 
-RENDERER = select_vulkan_driver()
+@functools.cache
+def renderer() -> Renderer:
+    """This process's driver, chosen (and ``VK_ICD_FILENAMES`` set) on first use: by
+    ``mmlang.sim.engine`` before SAPIEN is imported, or by a dataset spec that names it."""
+    return select_vulkan_driver()

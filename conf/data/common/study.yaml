@@ -13,6 +13,10 @@ batch_size: 32
 samples_per_epoch: null
 num_workers: 0
 pin_memory: false
+# Frames per episode slot; an interaction that would take longer is retried with a new placement.
+max_frames: 40
+# Check every episode's checksum on load (about a second per thousand episodes at 128x72).
+verify: true
 # Simulator processes for generation (with lavapipe, one renderer thread each: see README).
 generation_workers: 2
 condition:

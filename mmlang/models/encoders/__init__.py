@@ -8,15 +8,12 @@ from mmlang.models.encoders.frozen import (
     ResNet18Features,
     VGG16Features,
 )
-from mmlang.models.encoders.joints import JOINT_RANGES_DEG, JointEncoder
-from mmlang.models.encoders.language import NO_WORD, SLOT_MASK_KEY, WORD_INPUT_KEY, LanguageEncoder
+from mmlang.models.encoders.joints import JointEncoder
+from mmlang.models.encoders.language import NO_WORD, LanguageEncoder
 from mmlang.models.encoders.vision import ConvEncoder, WeightsUnavailableError
 
 __all__ = [
-    "JOINT_RANGES_DEG",
     "NO_WORD",
-    "SLOT_MASK_KEY",
-    "WORD_INPUT_KEY",
     "ConvEncoder",
     "EfficientNetLite0Features",
     "Encoder",

@@ -34,6 +34,7 @@ import torchvision
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from mmlang.keys import PIXELS
 from mmlang.models.encoders.base import Encoder
 from mmlang.models.encoders.vision import IMAGENET_MEAN, IMAGENET_STD, WeightsUnavailableError, frames_to_images
 
@@ -94,9 +95,8 @@ class FrozenBackbone(nn.Module, ABC):
     MEAN: tuple[float, float, float] = IMAGENET_MEAN
     STD: tuple[float, float, float] = IMAGENET_STD
 
-    def __init__(self, layers: Sequence[str] = ("final",), pool: str | Sequence[str] = ("avg", "max"),
-                 grid: Sequence[int] = (2, 2),
-                 input_scale: float = 1.0, chunk_size: int = 64) -> None:
+    def __init__(self, layers: Sequence[str], pool: str | Sequence[str], grid: Sequence[int], input_scale: float,
+                 chunk_size: int = 64) -> None:
         super().__init__()
         unknown = [layer for layer in layers if layer not in self.LAYERS]
         if not layers or unknown:
@@ -169,7 +169,7 @@ class TorchvisionBackbone(FrozenBackbone):
 
     ARCH: str
 
-    def __init__(self, weights: str | None = "IMAGENET1K_V1", weights_path: str | Path | None = None, **read_out: Any) -> None:
+    def __init__(self, weights: str | None, weights_path: str | Path | None, **read_out: Any) -> None:
         self.weights, self.weights_path = weights, weights_path
         super().__init__(**read_out)
 
@@ -237,7 +237,7 @@ class EfficientNetLite0Features(FrozenBackbone):
 
     LAYERS = {"stride16": 112, "stride32": 320, "final": 1280}
 
-    def __init__(self, weights_path: str | Path | None = None, **read_out: Any) -> None:
+    def __init__(self, weights_path: str | Path | None, **read_out: Any) -> None:
         self.weights_path = weights_path
         super().__init__(**read_out)
         from mmlang.models.encoders.efficientnet_lite import LITE0_MEAN, LITE0_STD
@@ -276,13 +276,13 @@ class EfficientNetLite0Features(FrozenBackbone):
 class FrozenVisionEncoder(Encoder):
     """Frozen ``backbone`` features -> Linear to ``out_features`` -> dropout (the study's head).
 
-    ``cached=True`` (the default) reads the precomputed ``features_key`` of each data set, which
+    ``cached=True`` (the configs' choice) reads the precomputed ``features_key`` of each data set, which
     the DataModule computes once with ``cached_features()``; ``cached=False`` runs the backbone
     on ``pixels`` every step (on a GPU, or to check the cache).
     """
 
-    def __init__(self, backbone: FrozenBackbone, out_features: int = 32, dropout: float = 0.5, cached: bool = True,
-                 features_key: str = "vision_features", pixels_key: str = "pixels") -> None:
+    def __init__(self, backbone: FrozenBackbone, out_features: int, dropout: float, cached: bool, features_key: str,
+                 pixels_key: str = PIXELS) -> None:
         super().__init__(in_keys=(features_key if cached else pixels_key,), out_features=out_features)
         self.backbone, self.cached, self.features_key = backbone, cached, features_key
         self.head = nn.Sequential(nn.Linear(backbone.feature_size, out_features), nn.Dropout(dropout))

@@ -6,15 +6,12 @@ import torch
 from torch import Tensor
 from torch.nn import functional as F
 
+from mmlang.keys import SLOT_MASK, WORD_INPUT
 from mmlang.language import VOCABULARY
 from mmlang.models.curriculum import MASK_NEURON_INDEX
 from mmlang.models.encoders.base import Encoder
 
-#: Batch keys the fusion network writes for this encoder (they are not in the data set):
-#: the word id fed back at each frame ([B, T] int64; ``NO_WORD`` gives an all-zero one-hot),
-#: and which slots are active ([B, T, 3] bool, in ``mmlang.language.SLOTS`` order).
-WORD_INPUT_KEY = "word_input"
-SLOT_MASK_KEY = "slot_mask"
+#: The word input that stands for none: an all-zero one-hot (``mmlang.keys.WORD_INPUT``).
 NO_WORD = -1
 
 
@@ -26,7 +23,7 @@ class LanguageEncoder(Encoder):
     """
 
     def __init__(self) -> None:
-        super().__init__(in_keys=(WORD_INPUT_KEY, SLOT_MASK_KEY), out_features=len(VOCABULARY) + len(MASK_NEURON_INDEX))
+        super().__init__(in_keys=(WORD_INPUT, SLOT_MASK), out_features=len(VOCABULARY) + len(MASK_NEURON_INDEX))
 
     def forward(self, word_input: Tensor, slot_mask: Tensor) -> Tensor:
         one_hot = F.one_hot(word_input.clamp(min=0), len(VOCABULARY)) * (word_input != NO_WORD).unsqueeze(-1)

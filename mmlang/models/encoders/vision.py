@@ -7,6 +7,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from mmlang.keys import PIXELS
 from mmlang.models.encoders.base import Encoder
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -49,13 +50,13 @@ class ConvEncoder(Encoder):
 
     def __init__(
         self,
-        out_features: int = 32,
-        dropout: float = 0.5,
-        channels: tuple[int, ...] | list[int] = (16, 32, 64, 64),
-        pool_size: tuple[int, int] | list[int] = (3, 4),
-        pool: str = "avg",
-        max_shift: int = 0,
-        pixels_key: str = "pixels",
+        out_features: int,
+        dropout: float,
+        channels: tuple[int, ...] | list[int],
+        pool_size: tuple[int, int] | list[int],
+        pool: str,
+        max_shift: int,
+        pixels_key: str = PIXELS,
     ) -> None:
         super().__init__(in_keys=(pixels_key,), out_features=out_features)
         if max_shift < 0:

@@ -1,0 +1,46 @@
+"""What several test files share: the project's configs, composed the way train.py composes
+them, and components built with the YAML's values (their one source) where a test changes
+only a few."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from hydra import compose, initialize_config_dir
+from hydra.core.hydra_config import HydraConfig
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
+#: A researcher's own core and encoder, outside mmlang (the README's example).
+PLUGINS = ROOT / "experiments" / "plugins"
+
+
+def composed(*overrides: str, config_name: str | None = "train", hydra: bool = False) -> DictConfig:
+    """The config ``config_name`` with ``overrides``; ``hydra=True`` keeps Hydra's own node."""
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        return compose(config_name, overrides=list(overrides), return_hydra_config=hydra)
+
+
+def compose_run(output_dir: Path, data_dir: Path, *overrides: str, config_name: str = "train") -> DictConfig:
+    """The config train.py (or eval.py) would run, writing into ``output_dir`` and caching data
+    in ``data_dir``."""
+    cfg = composed(*overrides, config_name=config_name, hydra=True)
+    HydraConfig().set_config(cfg)
+    with open_dict(cfg):
+        cfg.paths.output_dir = str(output_dir)
+        cfg.paths.data_dir = str(data_dir)
+    return cfg
+
+
+def config_arguments(node: str, *overrides: str, without: Sequence[str] = ()) -> dict[str, Any]:
+    """The arguments the YAML gives the component at ``node`` (dotted, in the training config
+    composed with ``overrides``), instantiated where they are components themselves, minus
+    ``without``: ``Component(**{**config_arguments(...), "changed": value})`` builds it as a run
+    would, but for what the test changes."""
+    cfg = OmegaConf.to_container(OmegaConf.select(composed(*overrides), node), resolve=True)
+    arguments = {k: v for k, v in cfg.items() if k != "_target_" and k not in without}
+    return instantiate(OmegaConf.create(arguments), _convert_="all")
