@@ -67,14 +67,19 @@ def bench_generation(size: tuple[int, int], episodes: int) -> dict:
 
 
 def render_only_fps(world: WorldConfig, frames: int = 200) -> float:
-    """The renderer's ceiling: one scene with an object, rendered in a loop (all its threads)."""
+    """The renderer's ceiling: one scene with an object, rendered in a loop (all its threads).
+    The object moves between two spots every frame, so each frame is really drawn (a picture
+    of an unchanged scene is reused, ``Tabletop.render``)."""
+    from mmlang.sim.engine import sapien
     from mmlang.sim.tabletop import Placement, Tabletop
 
     tabletop = Tabletop(world)
-    tabletop.set_objects([Placement("banana", "yellow", 0.26, 0.0, 0.3)])
+    (banana,) = tabletop.set_objects([Placement("banana", "yellow", 0.26, 0.0, 0.3)])
+    spots = [sapien.Pose([0.26, y, banana.pose.p[2]], banana.pose.q) for y in (0.0, 0.01)]
     tabletop.render()  # shader compilation
     start = time.perf_counter()
-    for _ in range(frames):
+    for i in range(frames):
+        banana.set_pose(spots[i % 2])
         tabletop.render()
     return frames / (time.perf_counter() - start)
 

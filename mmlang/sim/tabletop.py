@@ -100,6 +100,8 @@ class Tabletop:
         self.camera = self.scene.add_camera("front", cam.width, cam.height, math.radians(cam.fovy_deg), 0.05, 5.0)
         self.camera.entity.set_pose(camera_pose(np.array(cam.position, float), np.array(cam.look_at, float)))
         self.objects: list[sapien.Entity] = []
+        #: The last picture and the poses of every entity it was rendered from (see ``render``).
+        self._picture: tuple[np.ndarray, np.ndarray] | None = None
 
     def _build_room(self) -> None:
         scene, cfg = self.scene, self.config
@@ -175,11 +177,22 @@ class Tabletop:
             joint.set_drive_target(fingers)
 
     def render(self) -> np.ndarray:
-        """The camera picture as uint8 RGB, height x width x 3."""
+        """The camera picture as uint8 RGB, height x width x 3.
+
+        A picture depends only on the entities' poses (camera, lights and materials are fixed
+        per world), so a frame in which nothing moved, as while the teacher speaks over a scene
+        at rest (4-5 frames of an episode), reuses the last picture instead of rendering it
+        again: the same bytes, about 8 ms saved each at 128x72 on lavapipe.
+        """
+        poses = np.array([[*e.pose.p, *e.pose.q] for e in self.scene.entities], dtype=np.float32)
+        if self._picture is not None and np.array_equal(poses, self._picture[0]):
+            return self._picture[1].copy()
         self.scene.update_render()
         self.camera.take_picture()
         rgba = self.camera.get_picture("Color")
-        return (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        picture = (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        self._picture = (poses, picture)
+        return picture.copy()
 
     # --- readings --------------------------------------------------------------------------
     def arm_angles(self) -> np.ndarray:
