@@ -39,11 +39,11 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   touch "$stamp"
 fi
 
-renderer() { .venv/bin/python -c 'import mmlang.sim.vulkan as v; print(v.RENDERER.describe())' 2>/dev/null; }
+renderer() { .venv/bin/python -c 'import mmlang.sim.vulkan as v; print(v.renderer().describe())' 2>/dev/null; }
 if ! chosen=$(renderer); then
   echo "[setup] SAPIEN accepts no lavapipe here: installing SwiftShader (Debian's chromium) as the fallback"
   as_root apt-get update -qq
   apt_install chromium libvulkan1
-  chosen=$(renderer) || { .venv/bin/python -c 'import mmlang.sim.vulkan'; exit 1; }
+  chosen=$(renderer) || { .venv/bin/python -c 'import mmlang.sim.vulkan as v; v.renderer()'; exit 1; }
 fi
 echo "[setup] ready: renderer $chosen"
