@@ -117,11 +117,13 @@ SIZES = {"train_final": 480, "val_final": 60}
 
 def fabricate_run(root: Path, experiment: str, seed: int, accuracy: float, *overrides: str) -> Path:
     """A results.json as a grid run writes it: the real resolved config of the grid experiment,
-    fabricated metrics (each set ``accuracy`` + its offset; per held-out interaction k/4)."""
+    fabricated metrics (each set ``accuracy`` + its offset; per held-out interaction k/4; on the
+    generalization sets the action slot ``accuracy``, colour 1, object ``accuracy`` / 2)."""
     out = root / experiment / f"seed_{seed}"
     cfg = compose_run(out, Path("data"), f"experiment=grid/{experiment}", "grid=small", f"seed={seed}", *overrides)
     interactions = {"interaction_acc/" + " ".join(i).replace(" ", "_"): k / 4
                     for k, i in enumerate(cfg.data.condition.held_out)}
+    interactions |= {"slot_acc/action": accuracy, "slot_acc/colour": 1.0, "slot_acc/object": accuracy / 2}
     metrics = {s: {"free_running": {"sentence_acc": accuracy + offset, "n_sentences": SIZES.get(s, 40),
                                     **(interactions if "generalization" in s else {})}}
                for s, offset in SET_OFFSETS.items()}
@@ -170,12 +172,16 @@ def test_table_means_stds_and_layout(fabricated: Path, tmp_path: Path) -> None:
     assert [cell.interactions[s].mean for s in table.held_out] == pytest.approx([0, 0.25, 0.5, 0.75])
 
     written = table.write(tmp_path / "table")
-    markdown, table_csv, latex = (p.read_text() for p in written[:3])
+    markdown, table_csv, latex, conditions = (p.read_text() for p in written[:4])
     assert "| **V1 C1** | train | 90.0 (10.0) | missing |" in markdown
     assert "Sentences per set (n_sentences): train 480, val 60, constant 40, generalization 40." in markdown
     assert list(csv.reader(io.StringIO(table_csv))) == rows
     assert r"\multicolumn{2}{c}{O4-X}" in latex and r"V1 C1 & train & 90.0 (10.0) & missing" in latex
-    assert all(p.stat().st_size > 0 for p in written[3:])
+    assert all(p.stat().st_size > 0 for p in written[4:])
+    lines = [line for line in conditions.splitlines() if line.startswith("| V")]  # study order, joints first
+    assert lines == ["| V1 C1 O4-X A2 | 3 | 90.0 ± 10.0 | 80.0 ± 10.0 | 70.0 ± 10.0 | 60.0 ± 10.0 | 60.0 / 100.0 / 30.0 |",
+                     "| V2 C6 O9-notX A4 | 1 | 90.0 | 80.0 | 50.0 | 40.0 | 60.0 / 100.0 / 30.0 |",
+                     "| V1 C1 O4-X A2, no joints | 2 | 60.0 ± 14.1 | 50.0 ± 14.1 | 40.0 ± 14.1 | 30.0 ± 14.1 | 30.0 / 100.0 / 15.0 |"]
 
 
 def test_table_refuses_other_grids_and_repeated_seeds(fabricated: Path, tmp_path: Path) -> None:

@@ -1,8 +1,9 @@
 """The study's results table, rebuilt from the runs' results.json: grouped by condition and
 joint input, mean (sample std) over seeds, in the study's layout (V1/V2 x C1/C6 blocks, rows
 train/val/constant/generalization, columns O4-X, O9-notX, O9-X each with A2 and A4, and the
-no-joints block), as Markdown, CSV and LaTeX; plus two figures: generalization with and
-without joints, and generalization per held-out interaction.
+no-joints block), as Markdown, CSV and LaTeX; one row per condition with the generalization
+set's per-slot accuracy (which word fails); plus two figures: generalization with and without
+joints, and generalization per held-out interaction.
 
 Only runs of one grid are tabulated together: their configs may differ in the condition, the
 joint input, the seed and where they ran, nothing else (``mmlang.metrics.repeats``).
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mmlang.language import SLOTS
 from mmlang.metrics.repeats import Spread, differing_keys, load_runs, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
@@ -39,7 +41,7 @@ CONDITION_KEYS = ("data.condition.name", "data.condition.actions", "data.conditi
 #: What a cell of a condition without any finished run shows (never a zero).
 MISSING = "missing"
 
-TABLE_FILES = ("study_table.md", "study_table.csv", "study_table.tex")
+TABLE_FILES = ("study_table.md", "study_table.csv", "study_table.tex", "conditions.md")
 FIGURE_FILES = ("generalization_joints.png", "generalization_interactions.png")
 
 
@@ -82,6 +84,7 @@ class Cell:
     seeds: tuple[int, ...]
     sets: dict[str, Spread]  # set name -> the table's metric over the runs
     interactions: dict[str, Spread]  # held-out sentence -> its sentence accuracy on the generalization set
+    slots: dict[str, Spread]  # slot (action, colour, object) -> its accuracy on the generalization set
     sentences: dict[str, int]  # set name -> sentences evaluated (n_sentences)
 
 
@@ -135,6 +138,24 @@ class StudyTable:
         lines += ["| " + " | ".join([f"**{row[0]}**" if row[0] else "", *row[1:]]) + " |" for row in body]
         return "\n".join([*lines, "", *self.notes()]) + "\n"
 
+    def conditions_markdown(self) -> str:
+        """One row per finished condition (study order, with joints first): seeds, the four sets
+        as mean ± std, and the generalization set's slot accuracies, which say which word fails."""
+        header = ["condition", "seeds", *(label for label, _ in ROWS), f"generalization {' / '.join(SLOTS)}"]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for joints in (True, False):
+            for condition in STUDY_CONDITIONS:
+                cell = self.cells.get((condition, joints))
+                if cell is None:
+                    continue
+                name = condition_label(condition) + ("" if joints else ", no joints")
+                sets = [_percent(self.spread(condition, joints, set_name)) for _, set_name in ROWS]
+                slots = " / ".join(f"{100 * cell.slots[s].mean:.1f}" if s in cell.slots else "?" for s in SLOTS)
+                lines.append("| " + " | ".join([name, str(len(cell.seeds)), *sets, slots]) + " |")
+        notes = [f"Free-running {self.metric} in %, mean ± std over seeds; slots: mean accuracy of each word "
+                 "on the generalization set (chance: 50 % action under A2, 25 % otherwise)."]
+        return "\n".join([*lines, "", *notes]) + "\n"
+
     def csv(self) -> str:
         out = io.StringIO()
         csv.writer(out, lineterminator="\n").writerows(self.rows())
@@ -186,14 +207,22 @@ class StudyTable:
                                 "generalization test set: sentence accuracy per held-out interaction (% mean ± std)")
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """The three tables and the two figures into ``out_dir``."""
+        """The four tables and the two figures into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        for name, text in zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex())):
+        for name, text in zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex(), self.conditions_markdown())):
             (out / name).write_text(text)
         self.plot_joints(out / FIGURE_FILES[0])
         self.plot_interactions(out / FIGURE_FILES[1])
         return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
+
+
+def condition_label(condition: str) -> str:
+    """The study's codes for a condition name: ``V1 C1 O9-X A4``, ``V1 C6 O4 A4`` (under C6 the
+    four objects share their colours, so O4 is not exclusive)."""
+    v, c, column = condition.split("_", 2)
+    label = dict(COLUMNS)[column]
+    return f"{v.upper()} {c.upper()} " + (label.replace("O4-X", "O4") if c == "c6" else label)
 
 
 def visibility(condition: str) -> str:
@@ -251,14 +280,17 @@ def _cell(key: tuple[str, bool], members: list[tuple[Path, dict[str, Any]]], met
     runs = [run for _, run in members]
     sets = {s: modes[MODE] for s, modes in summarize(runs, metric).items() if MODE in modes}
     generalization = [r["metrics"].get(GENERALIZATION.format(v=visibility(condition)), {}).get(MODE, {}) for r in runs]
-    interactions = {}
-    for sentence in held_out:
-        values = [m[key] for m in generalization if (key := "interaction_acc/" + sentence.replace(" ", "_")) in m]
-        if values:
-            interactions[sentence] = Spread.of(values)
+
+    def over_runs(names: dict[str, str]) -> dict[str, Spread]:
+        """``{name: Spread}`` of the generalization set's metric ``names[name]``, where runs have it."""
+        values = {name: [m[key] for m in generalization if key in m] for name, key in names.items()}
+        return {name: Spread.of(v) for name, v in values.items() if v}
+
+    interactions = over_runs({s: "interaction_acc/" + s.replace(" ", "_") for s in held_out})
+    slots = over_runs({s: f"slot_acc/{s}" for s in SLOTS})
     sentences = {s: int(runs[0]["metrics"][s][MODE]["n_sentences"]) for s in sets
                  if "n_sentences" in runs[0]["metrics"][s][MODE]}
-    return Cell(tuple(sorted(by_seed)), sets, interactions, sentences)
+    return Cell(tuple(sorted(by_seed)), sets, interactions, slots, sentences)
 
 
 def _mean_std(spread: Spread | None) -> str:
@@ -268,6 +300,10 @@ def _mean_std(spread: Spread | None) -> str:
     if math.isnan(spread.std):
         return f"{100 * spread.mean:.1f}"
     return f"{100 * spread.mean:.1f} ({100 * spread.std:.1f})"
+
+
+def _percent(spread: Spread | None) -> str:
+    return spread.percent() if spread else MISSING
 
 
 def _latex(text: str) -> str:
