@@ -4,6 +4,8 @@ only a few."""
 
 from __future__ import annotations
 
+import runpy
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -44,3 +46,14 @@ def config_arguments(node: str, *overrides: str, without: Sequence[str] = ()) ->
     cfg = OmegaConf.to_container(OmegaConf.select(composed(*overrides), node), resolve=True)
     arguments = {k: v for k, v in cfg.items() if k != "_target_" and k not in without}
     return instantiate(OmegaConf.create(arguments), _convert_="all")
+
+
+def run_cli(script: str, *args: str) -> None:
+    """``python <script> <args>`` (a path from the repository root), run in this process so the
+    test session's imports are reused."""
+    argv = sys.argv
+    sys.argv = [str(ROOT / script), *args]
+    try:
+        runpy.run_path(str(ROOT / script), run_name="__main__")
+    finally:
+        sys.argv = argv

@@ -111,6 +111,15 @@ def test_input_scale_enlarges_frames_before_the_network() -> None:
     assert not torch.allclose(small(frames), enlarged(frames))
 
 
+def test_crop_keeps_the_table_part_of_the_frame_before_the_network() -> None:
+    whole, cropped = lite0(), lite0(crop=[0.25, 1.0, 0.25, 0.75])
+    frames = torch.randint(0, 256, (2, 36, 64, 3), dtype=torch.uint8)
+    assert torch.equal(cropped(frames), whole(frames[:, 9:36, 16:48]))  # rows 25-100 %, columns 25-75 %
+    assert "crop" not in whole.fingerprint and cropped.fingerprint != whole.fingerprint  # caches made before stay valid
+    with pytest.raises(ValueError, match=r"crop=\[0.5, 0.2, 0.0, 1.0\] must be \[top, bottom, left, right\]"):
+        lite0(crop=[0.5, 0.2, 0.0, 1.0])
+
+
 def test_torchvision_backbones_load_local_files(weight_files: dict[str, Path]) -> None:
     frames = torch.randint(0, 256, (2, 64, 64, 3), dtype=torch.uint8)
     vgg = VGG16Features(**torchvision_backbone("vgg16", weights_path=weight_files["vgg16"]))

@@ -9,22 +9,19 @@ import copy
 import csv
 import io
 import json
-import runpy
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from helpers import CONF, compose_run, composed
+from helpers import CONF, compose_run, composed, run_cli
 from mmlang.grid import finish_wandb
 from mmlang.metrics.repeats import differing_keys
 from mmlang.metrics.study_table import MISSING, STUDY_CONDITIONS, build_table
 from mmlang.training import resolved_config
 
-ROOT = CONF.parent
 GRID = sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml"))
 
 
@@ -204,13 +201,7 @@ EXPERIMENTS = ("v1_c6_o4_a4", "nojoints_v1_c6_o4_a4")
 
 
 def train_cli(*args: str) -> None:
-    """``python train.py <args>``, run in this process (the test session's imports are reused)."""
-    argv = sys.argv
-    sys.argv = [str(ROOT / "train.py"), *args]
-    try:
-        runpy.run_path(str(ROOT / "train.py"), run_name="__main__")
-    finally:
-        sys.argv = argv
+    run_cli("train.py", *args)
 
 
 @pytest.fixture

@@ -24,7 +24,8 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: Config keys added to ``conf/`` after runs were recorded, with the value the code then used
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
-ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0}
+ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
+                             "model.encoders.vision.backbone.crop": None}
 
 
 @dataclass(frozen=True)

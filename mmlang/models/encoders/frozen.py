@@ -12,8 +12,11 @@ the objects are small in the frame and the coarsest map is not always the best:
 - ``layers``: which maps, e.g. ``[stride16]`` (finer), ``[final]``, or both (concatenated);
 - ``pool``: one or a list of ``avg`` and ``max`` (global, C values a map each) and ``grid``
   (average over a ``grid`` of cells, C x rows x cols: keeps where things are), concatenated;
-- ``input_scale``: frames are enlarged by this factor before the network (a 5 cm object spans
-  8 pixels at 128x72; ImageNet networks were trained on objects of 100+).
+- ``crop``: ``[top, bottom, left, right]`` fractions of the frame kept before the network (the
+  table where the objects lie, without the wall above it), or null for the whole frame;
+- ``input_scale``: frames (cropped or not) are enlarged by this factor before the network (a
+  5 cm object spans 8 pixels at 128x72; ImageNet networks were trained on objects of 100+).
+  Cropping first buys the enlargement for fewer pixels.
 
 ``fingerprint`` names all of it plus the weights, so a cache made otherwise is never reused.
 Weights are never random: a backbone without its pretrained weights fails at construction,
@@ -95,8 +98,8 @@ class FrozenBackbone(nn.Module, ABC):
     MEAN: tuple[float, float, float] = IMAGENET_MEAN
     STD: tuple[float, float, float] = IMAGENET_STD
 
-    def __init__(self, layers: Sequence[str], pool: str | Sequence[str], grid: Sequence[int], input_scale: float,
-                 chunk_size: int = 64) -> None:
+    def __init__(self, layers: Sequence[str], pool: str | Sequence[str], grid: Sequence[int],
+                 crop: Sequence[float] | None, input_scale: float, chunk_size: int = 64) -> None:
         super().__init__()
         unknown = [layer for layer in layers if layer not in self.LAYERS]
         if not layers or unknown:
@@ -106,16 +109,21 @@ class FrozenBackbone(nn.Module, ABC):
             raise ValueError(f"pool={pool!r}: choose one or a list of {list(POOLS)}")
         if len(grid) != 2 or min(grid) < 1:
             raise ValueError(f"grid={list(grid)} must be [rows, cols] of at least 1")
+        if crop is not None and not (len(crop) == 4 and 0 <= crop[0] < crop[1] <= 1 and 0 <= crop[2] < crop[3] <= 1):
+            raise ValueError(f"crop={list(crop)} must be [top, bottom, left, right] fractions of the frame with "
+                             "0 <= top < bottom <= 1 and 0 <= left < right <= 1 (or null: the whole frame)")
         if not 0.25 <= input_scale <= 8:
             raise ValueError(f"input_scale={input_scale} must be between 0.25 and 8")
         self.layers, self.pools, self.grid = list(layers), pools, (int(grid[0]), int(grid[1]))
+        self.crop = None if crop is None else tuple(float(c) for c in crop)
         self.input_scale, self.chunk_size = float(input_scale), chunk_size
         per_map = sum({"avg": 1, "max": 1, "grid": self.grid[0] * self.grid[1]}[p] for p in pools)
         self.feature_size = sum(self.LAYERS[layer] for layer in self.layers) * per_map
         self.register_buffer("mean", torch.tensor(self.MEAN), persistent=False)
         self.register_buffer("std", torch.tensor(self.STD), persistent=False)
         read_out = {"layers": self.layers, "pool": pools, "input_scale": self.input_scale,
-                    **({"grid": list(self.grid)} if "grid" in pools else {})}
+                    **({"grid": list(self.grid)} if "grid" in pools else {}),
+                    **({"crop": list(self.crop)} if self.crop is not None else {})}
         #: Everything that decides the features: a cache with another fingerprint is stale.
         self.fingerprint = json.dumps({"backbone": type(self).__name__, "weights": self.weights_id(),
                                        "format": FEATURE_FORMAT, **read_out}, sort_keys=True)
@@ -149,6 +157,10 @@ class FrozenBackbone(nn.Module, ABC):
     @torch.no_grad()
     def forward(self, pixels: Tensor) -> Tensor:
         self._network.to(pixels.device)
+        if self.crop is not None:
+            height, width = pixels.shape[-3:-1]
+            top, bottom, left, right = self.crop
+            pixels = pixels[..., round(top * height):round(bottom * height), round(left * width):round(right * width), :]
         images = frames_to_images(pixels, self.mean, self.std)
         out = []
         for chunk in images.split(self.chunk_size):

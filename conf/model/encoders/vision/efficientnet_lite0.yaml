@@ -16,4 +16,5 @@ backbone:
   layers: [stride16]  # any of stride16, stride32, final (concatenated)
   pool: [grid, max]   # any of avg, max (global), grid (avg over grid cells), concatenated
   grid: [3, 4]        # rows, cols of the grid pool
+  crop: null          # [top, bottom, left, right] fractions kept before the network; null: whole frame
   input_scale: 1.0    # enlarge frames before the network (2.0: 6x slower here)

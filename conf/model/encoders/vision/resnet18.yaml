@@ -13,4 +13,5 @@ backbone:
   layers: [stride16]
   pool: [grid]     # any of avg, max (global), grid (avg over grid cells), concatenated
   grid: [3, 4]
+  crop: null          # [top, bottom, left, right] fractions kept before the network; null: whole frame
   input_scale: 1.0

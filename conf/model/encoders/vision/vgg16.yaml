@@ -15,4 +15,5 @@ backbone:
   layers: [final]
   pool: [grid]     # any of avg, max (global), grid (avg over grid cells), concatenated
   grid: [7, 7]
+  crop: null          # [top, bottom, left, right] fractions kept before the network; null: whole frame
   input_scale: 1.0
