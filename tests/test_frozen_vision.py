@@ -104,7 +104,7 @@ def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[s
 
 
 def test_input_scale_enlarges_frames_before_the_network() -> None:
-    small = lite0(pool="avg")
+    small = lite0(pool="avg", input_scale=1.0)
     enlarged = lite0(pool="avg", input_scale=2.0)
     frames = torch.randint(0, 256, (1, 36, 64, 3), dtype=torch.uint8)
     assert small.fingerprint != enlarged.fingerprint
@@ -112,7 +112,7 @@ def test_input_scale_enlarges_frames_before_the_network() -> None:
 
 
 def test_crop_keeps_the_table_part_of_the_frame_before_the_network() -> None:
-    whole, cropped = lite0(), lite0(crop=[0.25, 1.0, 0.25, 0.75])
+    whole, cropped = lite0(crop=None, input_scale=1.0), lite0(crop=[0.25, 1.0, 0.25, 0.75], input_scale=1.0)
     frames = torch.randint(0, 256, (2, 36, 64, 3), dtype=torch.uint8)
     assert torch.equal(cropped(frames), whole(frames[:, 9:36, 16:48]))  # rows 25-100 %, columns 25-75 %
     assert "crop" not in whole.fingerprint and cropped.fingerprint != whole.fingerprint  # caches made before stay valid

@@ -16,7 +16,7 @@ from mmlang.data.features import cache_directory
 from mmlang.keys import INTERACTION, LENGTH
 from mmlang.language import word_id
 from mmlang.metrics.probe import linear_probe, sample_frames
-from mmlang.training import ConfigError, build_data
+from mmlang.training import build_data
 
 OBJECTS = ["banana", "football", "bottle", "ring"]
 
@@ -55,7 +55,8 @@ def test_sample_frames_takes_every_kth_recorded_frame_of_each_episode() -> None:
         sample_frames(features, episodes, every=0)
 
 
-def test_probe_tool_on_generated_frames_leaves_the_training_cache(data_dir: Path, tmp_path: Path) -> None:
+def test_probe_tool_on_generated_frames_leaves_the_training_cache(data_dir: Path, tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
     overrides = ["scale=tiny", "data.generation_workers=1", f"paths.data_dir={data_dir}"]
     run_cli("tools/probe_vision.py", *overrides, f"hydra.run.dir={tmp_path}")
     probe = json.loads((tmp_path / "probe.json").read_text())
@@ -65,5 +66,7 @@ def test_probe_tool_on_generated_frames_leaves_the_training_cache(data_dir: Path
     cfg = compose_run(tmp_path, data_dir, "scale=tiny")  # what train.py would cache and read
     paths, backbone = build_data(cfg).split_paths(), instantiate(cfg.model.encoders.vision.backbone)
     assert all(cache_directory(paths[s], backbone).is_dir() for s in ("train", "val"))
-    with pytest.raises(ConfigError, match="has no frozen backbone to probe"):
+    with pytest.raises(SystemExit):  # Hydra prints the error and exits 1
         run_cli("tools/probe_vision.py", *overrides, "model/encoders/vision=conv", f"hydra.run.dir={tmp_path}")
+    assert "ConfigError: model.encoders.vision (mmlang.models.encoders.ConvEncoder) has no frozen backbone" in \
+        capsys.readouterr().err
