@@ -13,6 +13,7 @@ as the final model reached it), so Hydra sweepers such as Optuna can drive it.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import hydra
@@ -20,6 +21,8 @@ from omegaconf import DictConfig
 
 from mmlang.grid import GridRun, finish_wandb, monitored_value
 from mmlang.training import build, run
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
@@ -36,6 +39,10 @@ def main(cfg: DictConfig) -> float:
         grid_run.resume_if_interrupted(cfg)
     try:
         metrics = run(cfg)
+    except Exception:
+        if grid_run is not None:  # Hydra goes on to the next run and raises only at the sweep's end
+            log.exception("grid: %s failed; the sweep goes on, and rerunning it retries this run", cfg.grid.run)
+        raise
     finally:
         finish_wandb()
     if grid_run is not None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import doctest
 import functools
 
@@ -21,7 +22,9 @@ from mmlang.envs.recording import InteractionFailed, record
 from mmlang.language import NA, OBJECT_WORDS, VOCABULARY, sentence_ids, speech_schedule
 from mmlang.models.encoders import JointEncoder
 from mmlang.sim.arm import JOINT_LIMITS_DEG
-from mmlang.sim.objects import COLOURS
+from mmlang.sim.objects import COLOURS, object_geometry
+from mmlang.sim.tabletop import _place_in_order, sample_placements
+from mmlang.sim.world import WorldConfig
 
 from conftest import SMALL_WORLD
 
@@ -149,3 +152,20 @@ def test_two_workers_in_a_parallel_env() -> None:
 def test_every_object_colour_and_action_is_accepted() -> None:
     env = TabletopEnv(SMALL_WORLD)
     assert len(env.interactions) == len(ACTIONS) * len(COLOURS) * len(OBJECT_WORDS)
+
+
+def test_placement_draws_again_when_the_first_objects_leave_no_room() -> None:
+    """A banana near the middle can leave no spot for a book in the small play area (seed 245:
+    the V2 grid's generation stopped on such an episode); all objects are then drawn again. A
+    placement found in the first round is the one placement always gave."""
+    world, objects = WorldConfig(), [("banana", "yellow"), ("book", "red")]
+    assert _place_in_order(np.random.default_rng(245), world, objects, gap=0.04, tries=200) is None
+    banana, book = sample_placements(np.random.default_rng(245), world, objects)
+    assert world.play_x[0] <= book.x <= world.play_x[1] and world.play_y[0] <= book.y <= world.play_y[1]
+    radii = object_geometry("banana").footprint_radius + object_geometry("book").footprint_radius
+    assert np.hypot(banana.x - book.x, banana.y - book.y) >= radii + 0.04
+    assert sample_placements(np.random.default_rng(0), world, objects) == \
+        _place_in_order(np.random.default_rng(0), world, objects, gap=0.04, tries=200)
+    cramped = dataclasses.replace(world, play_x=(0.2, 0.22), play_y=(0.0, 0.02))
+    with pytest.raises(RuntimeError, match=r"could not place yellow banana, red book .* too small for them"):
+        sample_placements(np.random.default_rng(0), cramped, objects)

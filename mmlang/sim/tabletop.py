@@ -48,13 +48,29 @@ class Placement:
     yaw: float
 
 
-def sample_placements(rng: np.random.Generator, world: WorldConfig,
-                      objects: list[tuple[str, str]], gap: float = 0.04, tries: int = 200) -> list[Placement]:
+def sample_placements(rng: np.random.Generator, world: WorldConfig, objects: list[tuple[str, str]],
+                      gap: float = 0.04, tries: int = 200, restarts: int = 50) -> list[Placement]:
     """Random non-overlapping positions and yaws in the play area for ``(name, colour)`` pairs.
 
     The first object is the acted-on one; the others keep ``gap`` metres of free table
     between their footprints and it, so a distractor never overlaps or blocks the grasp.
+    Objects are drawn in order, each up to ``tries`` times; the ones already placed can leave
+    no room (a banana in the middle of the play area), so then all are drawn again, up to
+    ``restarts`` times. The first round draws exactly as placement always did, so every
+    episode that was placed in one round keeps its placement.
     """
+    for _ in range(restarts):
+        placed = _place_in_order(rng, world, objects, gap, tries)
+        if placed is not None:
+            return placed
+    names = ", ".join(f"{colour} {name}" for name, colour in objects)
+    raise RuntimeError(f"could not place {names} without overlap ({restarts} rounds of {tries} tries each); "
+                       f"the play area {world.play_x} x {world.play_y} is too small for them")
+
+
+def _place_in_order(rng: np.random.Generator, world: WorldConfig, objects: list[tuple[str, str]], gap: float,
+                    tries: int) -> list[Placement] | None:
+    """One round of ``sample_placements``; None when an object found no free spot."""
     placed: list[tuple[Placement, float]] = []
     for name, colour in objects:
         radius = object_geometry(name).footprint_radius
@@ -64,8 +80,7 @@ def sample_placements(rng: np.random.Generator, world: WorldConfig,
                 placed.append((Placement(name, colour, x, y, float(rng.uniform(-math.pi, math.pi))), radius))
                 break
         else:
-            raise RuntimeError(f"could not place {colour} {name} without overlap in {tries} tries; "
-                               f"the play area {world.play_x} x {world.play_y} is too small")
+            return None
     return [p for p, _ in placed]
 
 
