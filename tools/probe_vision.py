@@ -3,7 +3,7 @@ the colour, on a condition's validation frames, before any language model is tra
 
     python tools/probe_vision.py                                          # the default read-out
     python tools/probe_vision.py model.encoders.vision.backbone.input_scale=2
-    python tools/probe_vision.py model.encoders.vision.backbone.crop=[0.3,1.0,0.15,0.85]
+    python tools/probe_vision.py model.encoders.vision.backbone.crop=null   # the whole frame
     python tools/probe_vision.py model/encoders/vision=resnet18 data=v1_c6_o9_notx_a4
 
 Generates the condition's train and val splits if missing and caches the read-out's features
@@ -26,7 +26,7 @@ from omegaconf import DictConfig
 from mmlang.data.conditions import TRAIN, VAL
 from mmlang.data.features import compute_features, load_features
 from mmlang.data.generate import generate_splits
-from mmlang.data.storage import load_split
+from mmlang.data.storage import open_split
 from mmlang.keys import INTERACTION, LENGTH
 from mmlang.metrics.probe import linear_probe, sample_frames
 from mmlang.training import ConfigError, build_data
@@ -47,7 +47,7 @@ def main(cfg: DictConfig) -> None:
     for spec in specs:
         path = spec.directory(datamodule.root)
         compute_features(path, backbone)
-        split = load_split(spec, datamodule.root, verify=datamodule.verify)
+        split = open_split(path)  # only lengths and words are read; the pixels were read for the features
         episodes = {LENGTH: split[LENGTH], INTERACTION: split[INTERACTION]}
         samples[spec.split] = sample_frames(load_features(path, backbone), episodes,
                                             cfg.probe.every if spec.split == TRAIN else 1)
