@@ -36,6 +36,9 @@ FRAME = "frame"
 OBJECT_POSE = "object_pose"
 EPISODE_SEED = "episode_seed"
 SUCCESS = "success"
+#: The previous frame's camera picture, in place of ``PIXELS`` when the environment overlaps
+#: rendering with simulation (``TabletopEnv(overlap_rendering=True)``).
+PREVIOUS_PIXELS = "previous_pixels"
 
 # --- made by the model, never in a dataset ------------------------------------------------
 #: The word fed back at each frame (``[B, T]`` int64; ``NO_WORD`` of the language encoder

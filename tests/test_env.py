@@ -109,6 +109,29 @@ def test_left_and_right_are_as_seen_by_the_camera(env: TabletopEnv, controller: 
         assert sign * (centroid_x(pixels[-1]) - centroid_x(pixels[0])) > 3
 
 
+def test_overlapped_rendering_records_the_same_bytes(env: TabletopEnv, controller: ScriptedController) -> None:
+    """Drawing a frame while the next is simulated changes when pictures arrive, not what they
+    are: every recorded array equals in-step rendering's, and the env still passes its specs."""
+    overlapped = TabletopEnv(SMALL_WORLD, overlap_rendering=True)
+    check_env_specs(overlapped, seed=0)
+    keys = overlapped.observation_spec.keys()
+    assert "previous_pixels" in keys and "pixels" not in keys
+    for interaction, distractor, seed in ((("put down", "blue", "book"), ("red", "apple"), 3),
+                                          (("pushed left", "white", "football"), None, 8)):
+        expected = record(env, controller, interaction, distractor, seed)
+        got = record(overlapped, controller, interaction, distractor, seed)
+        assert got.attempts == expected.attempts
+        for key in expected.frames.keys():
+            assert torch.equal(got.frames[key], expected.frames[key]), key
+    interaction = TensorDict({"interaction": torch.tensor(sentence_ids("pushed right", "red", "cup"))}, [])
+    first = env.reset(interaction.clone())["pixels"]
+    start = overlapped.reset(interaction.clone())
+    assert not start["previous_pixels"].any()  # no frame before the first
+    assert torch.equal(overlapped.step(controller(start))["next", "previous_pixels"], first)
+    with pytest.raises(RuntimeError, match="overlap_rendering=True"):
+        env.final_pixels()
+
+
 class _NoPush(PushLeft):
     """A push that stops before the object: always fails its outcome check. (It inherits its
     word, so defining it registers nothing; the test swaps it in explicitly.)"""

@@ -5,13 +5,15 @@
     python tools/benchmark.py training --episodes 64 --epochs 10
     python tools/benchmark.py profile --size 128x72 --episodes 40
 
-generation: recorded interactions (physics, IK, rendering) vs a render-only loop of the same
-    scene at the same size and shader (the renderer's ceiling).
+generation: recorded interactions (physics, IK, rendering), rendering in step and overlapped
+    with the next frame's simulation, vs a render-only loop of the same scene at the same size
+    and shader (the renderer's ceiling).
 workers: dataset generation with 1 and 2 worker processes (scaling ratio), recorded frames/s
     against the render-only ceiling of the same scene and size.
 profile: where a recorded frame's time goes (cProfile over generating a split with one worker):
-    physics substeps, IK solves, drive updates, rendering, readback, scene building, writing
-    to the memory-mapped split, and the Python overhead that is left.
+    physics substeps, IK solves, drive updates, rendering (its submission, and the wait for the
+    picture that overlapping with the next frame's simulation did not hide), readback, scene
+    building, writing to the memory-mapped split, and the Python overhead that is left.
 training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
     same model, loader and batches (same seed, no validation), with the conv encoder on pixels
     and with the default frozen backbone on its cached features.
@@ -44,26 +46,37 @@ def parse_size(text: str) -> tuple[int, int]:
 
 
 def bench_generation(size: tuple[int, int], episodes: int) -> dict:
+    """Recording with rendering in step and overlapped with the next frame's simulation
+    (``TabletopEnv(overlap_rendering=...)``), interleaved in rounds so both see the same machine."""
     from mmlang.envs import ScriptedController, TabletopEnv
     from mmlang.envs.recording import record
     from mmlang.sim.world import CameraConfig, WorldConfig
 
     world = WorldConfig(camera=CameraConfig(width=size[0], height=size[1]))
-    env, controller = TabletopEnv(world), ScriptedController(world)
+    controller = ScriptedController(world)
     actions = ("pushed left", "pushed right", "picked up", "put down")
-    record(env, controller, ("pushed left", "red", "cup"), None, 0)  # shader compilation, once per process
-    frames, attempts = 0, 0
-    start = time.perf_counter()
-    for i in range(episodes):
-        rec = record(env, controller, (actions[i % 4], "blue", ("banana", "cup", "football", "ring")[i % 4]), None, i)
-        frames += rec.frames.shape[0]
-        attempts += rec.attempts
-    seconds = time.perf_counter() - start
-    render_fps = render_only_fps(world, max(60, frames))
-    fps = frames / seconds
-    return {"benchmark": "generation", "size": f"{size[0]}x{size[1]}", "shader": world.camera.shader,
-            "episodes": episodes, "attempts": attempts, "frames_per_s": fps, "interactions_per_s": episodes / seconds,
-            "render_only_fps": render_fps, "ratio_to_ceiling": fps / render_fps}
+    objects = ("banana", "cup", "football", "ring")
+    result: dict = {"benchmark": "generation", "size": f"{size[0]}x{size[1]}", "shader": world.camera.shader,
+                    "episodes": episodes}
+    seconds, frames = {False: 0.0, True: 0.0}, {False: 0, True: 0}
+    envs = {overlap: TabletopEnv(world, overlap_rendering=overlap) for overlap in (False, True)}
+    for env in envs.values():
+        record(env, controller, ("pushed left", "red", "cup"), None, 0)  # shader compilation, once per process
+    rounds = 4
+    for r in range(rounds):
+        for overlap, env in envs.items():
+            start = time.perf_counter()
+            for i in range(r, episodes, rounds):
+                rec = record(env, controller, (actions[i % 4], "blue", objects[i % 4]), None, i)
+                frames[overlap] += rec.frames.shape[0]
+            seconds[overlap] += time.perf_counter() - start
+    render_fps = render_only_fps(world, max(60, frames[True] // 2))
+    result["render_only_fps"] = render_fps
+    for overlap, name in ((False, "in_step"), (True, "overlapped")):
+        fps = frames[overlap] / seconds[overlap]
+        result.update({f"{name}_frames_per_s": fps, f"{name}_interactions_per_s": episodes / seconds[overlap],
+                       f"{name}_ratio_to_ceiling": fps / render_fps})
+    return result
 
 
 def render_only_fps(world: WorldConfig, frames: int = 200) -> float:
@@ -112,8 +125,9 @@ PROFILE_BUCKETS = (
     ("physics substeps", "<built-in method sapien.pysapien.step>", "own"),
     ("IK solves", "compute_inverse_kinematics", "own"),
     ("drive updates", "set_drive_target", "own"),
-    ("rendering (submit + wait)", ("get_picture", "take_picture", "update_render"), "own"),
-    ("readback (float RGBA -> uint8)", "tabletop.py:render", "cum"),
+    ("rendering: submit", ("take_picture", "update_render"), "own"),
+    ("rendering: waiting for the picture", "get_picture", "own"),
+    ("readback (float RGBA -> uint8), pose check", ("tabletop.py:submit_picture", "tabletop.py:collect_picture"), "cum"),
     ("scene building (fresh world per episode)", ("tabletop.py:__init__", "tabletop.py:set_objects"), "cum"),
     ("writing to the memory-mapped split", "generate.py:_render", "cum"),
 )
@@ -153,8 +167,8 @@ def bench_profile(size: tuple[int, int], episodes: int) -> dict:
         return total
 
     raw = {name: seconds_in(patterns, which) for name, patterns, which in PROFILE_BUCKETS}
-    # Nested buckets: rendering runs inside render(); recording (all the rest) inside _render().
-    raw["readback (float RGBA -> uint8)"] -= raw["rendering (submit + wait)"]
+    # Nested buckets: rendering runs inside submit/collect_picture; recording (all the rest) inside _render().
+    raw["readback (float RGBA -> uint8), pose check"] -= raw["rendering: submit"] + raw["rendering: waiting for the picture"]
     raw["writing to the memory-mapped split"] -= seconds_in("recording.py:record", "cum")
     episodes_seconds = seconds_in("generate.py:_render", "cum")
     raw["Python overhead (torchrl, controller, the rest)"] = episodes_seconds - sum(raw.values())

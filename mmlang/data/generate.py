@@ -68,7 +68,7 @@ def _simulator(world: WorldConfig, max_frames: int) -> tuple[Any, Any]:
     and mesh preparation are paid once per process, not once per split)."""
     from mmlang.envs import ScriptedController, TabletopEnv
 
-    return TabletopEnv(world, max_frames=max_frames), ScriptedController(world)
+    return TabletopEnv(world, max_frames=max_frames, overlap_rendering=True), ScriptedController(world)
 
 
 def _split(path: str, token: str) -> TensorDict:

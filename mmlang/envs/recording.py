@@ -1,5 +1,8 @@
 """Recording described interactions: roll the scripted controller out, retrying failures.
 
+An environment built with ``overlap_rendering=True`` draws each frame while the next one is
+simulated; its pictures arrive a step late and are put back in place here.
+
 A failed attempt (the outcome check says the action did not happen) is discarded and
 retried with a fresh placement; it is never recorded as a success.
 """
@@ -14,7 +17,7 @@ from tensordict import TensorDict, TensorDictBase
 
 from mmlang.envs.scripted import ScriptedController
 from mmlang.envs.tabletop_env import TabletopEnv
-from mmlang.keys import DISTRACTOR, EPISODE_SEED, GRIPPER, INTERACTION, JOINTS, OBJECT_POSE, PIXELS, SUCCESS, WORD
+from mmlang.keys import DISTRACTOR, EPISODE_SEED, GRIPPER, INTERACTION, JOINTS, OBJECT_POSE, PIXELS, PREVIOUS_PIXELS, SUCCESS, WORD
 from mmlang.language import Appearance, distractor_ids, sentence_ids
 from mmlang.seeding import stable_hash
 
@@ -40,6 +43,18 @@ def attempt_seed(episode_seed: int, attempt: int) -> int:
     return stable_hash("attempt", episode_seed, attempt)
 
 
+def _frames(env: TabletopEnv, rollout: TensorDictBase) -> TensorDictBase:
+    """The episode's frames (the reset's and every step's) stacked along time, pictures in place."""
+    keys = [key for key in FRAME_KEYS if key != PIXELS]
+    frames = torch.cat([rollout[:1].select(*keys), rollout["next"].select(*keys)], dim=0)
+    if env.overlap_rendering:  # each step carried the frame before it; the last comes after
+        pixels = torch.cat([rollout["next", PREVIOUS_PIXELS], env.final_pixels()[None]], dim=0)
+    else:
+        pixels = torch.cat([rollout[:1][PIXELS], rollout["next", PIXELS]], dim=0)
+    frames.set(PIXELS, pixels)
+    return frames
+
+
 def record(env: TabletopEnv, controller: ScriptedController, interaction: Sequence[str],
            distractor: Appearance | None = None, episode_seed: int = 0,
            max_attempts: int = 20) -> Recording:
@@ -54,7 +69,7 @@ def record(env: TabletopEnv, controller: ScriptedController, interaction: Sequen
                               break_when_any_done=True)
         last = rollout[-1]["next"]
         if bool(last[SUCCESS].item()) and bool(last["terminated"].item()):
-            frames = torch.cat([rollout[:1].select(*FRAME_KEYS), rollout["next"].select(*FRAME_KEYS)], dim=0)
+            frames = _frames(env, rollout)
             return Recording(frames=frames, attempts=attempt + 1, failures=failures)
         failures.append(env.failure_reason or "episode truncated")
     raise InteractionFailed(f"{' '.join(interaction)} failed {max_attempts} attempts: {failures[-3:]}")

@@ -29,6 +29,7 @@ from mmlang.keys import (
     JOINTS,
     OBJECT_POSE,
     PIXELS,
+    PREVIOUS_PIXELS,
     SUCCESS,
     WORD,
 )
@@ -73,6 +74,11 @@ class TabletopEnv(EnvBase):
         distractor: whether episodes drawn by the env show a second object.
         max_frames: safety limit on an episode's length.
         seed: seed of the env's own draws (``set_seed`` changes it).
+        overlap_rendering: draw each frame while the policy and the physics of the next frame
+            run (the renderer has its own threads). A step then returns the previous frame's
+            picture as ``previous_pixels`` instead of ``pixels`` (zeros after a reset) and
+            ``final_pixels()`` gives the last frame's: the same bytes, later. Recording uses
+            it (``mmlang.envs.recording``); keep the default for a policy that looks.
 
     Specs:
         observation (one camera frame; key names in ``mmlang.keys``):
@@ -103,7 +109,8 @@ class TabletopEnv(EnvBase):
     """
 
     def __init__(self, world: WorldConfig | None = None, interactions: Sequence[Sequence[str]] | None = None,
-                 distractor: bool = False, max_frames: int = 64, seed: int = 0) -> None:
+                 distractor: bool = False, max_frames: int = 64, seed: int = 0,
+                 overlap_rendering: bool = False) -> None:
         super().__init__(device="cpu", batch_size=torch.Size([]))
         self.world = world or WorldConfig()
         if interactions is None:
@@ -114,6 +121,7 @@ class TabletopEnv(EnvBase):
             raise ValueError("interactions is empty; give at least one (action, colour, object) triple")
         self.distractor = distractor
         self.max_frames = max_frames
+        self.overlap_rendering = overlap_rendering
         self.tabletop: Tabletop | None = None  # rebuilt by every reset
         self.kinematics = ArmKinematics()
         self.home_q = self.kinematics.solve(top_down_tcp(self.world.home_tool, np.pi / 2),
@@ -130,7 +138,7 @@ class TabletopEnv(EnvBase):
         highs = torch.tensor([hi for *_, hi in ARM_JOINTS] + [MAX_OPENING], dtype=torch.float32)
         limits_deg = torch.tensor(JOINT_LIMITS_DEG, dtype=torch.float32)
         self.observation_spec = Composite({
-            PIXELS: Bounded(0, 255, shape=(cam.height, cam.width, 3), dtype=torch.uint8),
+            self.pixels_key: Bounded(0, 255, shape=(cam.height, cam.width, 3), dtype=torch.uint8),
             JOINTS: Bounded(limits_deg[:, 0], limits_deg[:, 1], shape=(len(ARM_JOINTS),), dtype=torch.float32),
             GRIPPER: Unbounded(shape=(1,), dtype=torch.float32),
             WORD: Categorical(n_words, shape=(), dtype=torch.int64),
@@ -148,6 +156,17 @@ class TabletopEnv(EnvBase):
         self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32)
         flag = Binary(n=1, shape=(1,), dtype=torch.bool)
         self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone())
+
+    @property
+    def pixels_key(self) -> str:
+        """Where a step's picture is: ``previous_pixels`` when rendering overlaps, else ``pixels``."""
+        return PREVIOUS_PIXELS if self.overlap_rendering else PIXELS
+
+    def final_pixels(self) -> torch.Tensor:
+        """The episode's last picture when rendering overlaps (waits for it; once per episode)."""
+        if not self.overlap_rendering:
+            raise RuntimeError("final_pixels() is for overlap_rendering=True; the steps already returned every picture")
+        return torch.from_numpy(self.tabletop.collect_picture())
 
     # --- episodes ------------------------------------------------------------------------
     def _set_seed(self, seed: int | None) -> None:
@@ -177,6 +196,8 @@ class TabletopEnv(EnvBase):
         rng = np.random.default_rng(episode_seed)
         objects = [(obj, colour)] + ([(distractor[1], distractor[0])] if distractor else [])
         placements = sample_placements(rng, self.world, objects)
+        if self.tabletop is not None and self.tabletop.picture_pending:
+            self.tabletop.collect_picture()  # an episode left before its end (a failed attempt)
         # A fresh world per episode (about 3 ms): PhysX keeps state across removed actors, and
         # an episode's bytes must not depend on the episodes simulated before it.
         self.tabletop = Tabletop(self.world)
@@ -251,8 +272,14 @@ class TabletopEnv(EnvBase):
         poses = np.zeros((2, 7), dtype=np.float32)
         object_poses = tt.object_poses()
         poses[: len(object_poses)] = object_poses
+        if not self.overlap_rendering:
+            pixels = tt.render()
+        else:
+            cam = self.world.camera
+            pixels = tt.collect_picture() if tt.picture_pending else np.zeros((cam.height, cam.width, 3), np.uint8)
+            tt.submit_picture()
         return TensorDict({
-            PIXELS: torch.from_numpy(tt.render()),
+            self.pixels_key: torch.from_numpy(pixels),
             JOINTS: torch.from_numpy(np.degrees(tt.arm_angles()).astype(np.float32)),
             GRIPPER: torch.tensor([tt.gripper_opening()], dtype=torch.float32),
             WORD: torch.tensor(word, dtype=torch.int64),

@@ -115,8 +115,10 @@ class Tabletop:
         self.camera = self.scene.add_camera("front", cam.width, cam.height, math.radians(cam.fovy_deg), 0.05, 5.0)
         self.camera.entity.set_pose(camera_pose(np.array(cam.position, float), np.array(cam.look_at, float)))
         self.objects: list[sapien.Entity] = []
-        #: The last picture and the poses of every entity it was rendered from (see ``render``).
+        #: The last picture and the poses of every entity it was rendered from (see ``submit_picture``).
         self._picture: tuple[np.ndarray, np.ndarray] | None = None
+        #: The poses of the picture being rendered (``submit_picture``), None when none is.
+        self._pending: np.ndarray | None = None
 
     def _build_room(self) -> None:
         scene, cfg = self.scene, self.config
@@ -192,22 +194,42 @@ class Tabletop:
             joint.set_drive_target(fingers)
 
     def render(self) -> np.ndarray:
-        """The camera picture as uint8 RGB, height x width x 3.
+        """The camera picture of the current state as uint8 RGB, height x width x 3."""
+        self.submit_picture()
+        return self.collect_picture()
+
+    def submit_picture(self) -> None:
+        """Start rendering the current state and return at once: the renderer draws on its own
+        threads while the caller simulates on (``collect_picture`` waits for the picture).
 
         A picture depends only on the entities' poses (camera, lights and materials are fixed
         per world), so a frame in which nothing moved, as while the teacher speaks over a scene
         at rest (4-5 frames of an episode), reuses the last picture instead of rendering it
         again: the same bytes, about 8 ms saved each at 128x72 on lavapipe.
         """
+        if self._pending is not None:
+            raise RuntimeError("a picture is already being rendered; collect_picture() it first")
         poses = np.array([[*e.pose.p, *e.pose.q] for e in self.scene.entities], dtype=np.float32)
+        self._pending = poses
         if self._picture is not None and np.array_equal(poses, self._picture[0]):
-            return self._picture[1].copy()
+            return
         self.scene.update_render()
         self.camera.take_picture()
-        rgba = self.camera.get_picture("Color")
-        picture = (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-        self._picture = (poses, picture)
-        return picture.copy()
+
+    @property
+    def picture_pending(self) -> bool:
+        """Whether a submitted picture has not been collected yet."""
+        return self._pending is not None
+
+    def collect_picture(self) -> np.ndarray:
+        """The picture started by the last ``submit_picture``, waiting for it if need be."""
+        if self._pending is None:
+            raise RuntimeError("no picture is being rendered; submit_picture() first")
+        poses, self._pending = self._pending, None
+        if self._picture is None or not np.array_equal(poses, self._picture[0]):
+            rgba = self.camera.get_picture("Color")
+            self._picture = (poses, (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
+        return self._picture[1].copy()
 
     # --- readings --------------------------------------------------------------------------
     def arm_angles(self) -> np.ndarray:
