@@ -204,15 +204,22 @@ def test_changed_weights_make_a_new_cache_and_corruption_is_refused(tmp_path: Pa
                                                                     backbone: EfficientNetLite0Features) -> None:
     copy = tmp_path / "lite0-copy.pth"
     copy.write_bytes(efficientnet_lite0_weights_file().read_bytes())
-    moved = lite0(weights_path=copy, pool="avg")
-    assert moved.digest != backbone.digest
-    assert cache_directory(split_dir, moved) != cache_directory(split_dir, backbone)
+    # The same weights installed elsewhere (another venv, a fresh clone) name the same caches...
+    assert lite0(weights_path=copy, pool="avg").digest == backbone.digest
+    # ...and changed weights, at the same path, a new one.
+    state = torch.load(copy, weights_only=True)
+    name = next(iter(state))
+    state[name] = state[name] + 0.01
+    torch.save(state, copy)
+    changed = lite0(weights_path=copy, pool="avg")
+    assert changed.digest != backbone.digest
+    assert cache_directory(split_dir, changed) != cache_directory(split_dir, backbone)
     with pytest.raises(DatasetError, match="no feature cache"):
-        load_features(split_dir, moved)
-    compute_features(split_dir, moved, progress=False)
-    features_file = next((cache_directory(split_dir, moved) / DATA_DIR).glob("features*.memmap"))
+        load_features(split_dir, changed)
+    compute_features(split_dir, changed, progress=False)
+    features_file = next((cache_directory(split_dir, changed) / DATA_DIR).glob("features*.memmap"))
     data = bytearray(features_file.read_bytes())
     data[100:104] = b"\x12\x34\x56\x78"
     features_file.write_bytes(bytes(data))
     with pytest.raises(DatasetError, match="corrupted"):
-        load_features(split_dir, moved)
+        load_features(split_dir, changed)

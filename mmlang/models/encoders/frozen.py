@@ -25,6 +25,7 @@ before any data work, naming the fix.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from abc import ABC, abstractmethod
@@ -47,12 +48,25 @@ POOLS = ("avg", "max", "grid")
 
 
 def file_identity(path: str | Path) -> str:
-    """A weights file's identity: its resolved path, size and modification time."""
+    """A weights file's identity: a digest of its bytes, so the same weights installed anywhere
+    (another virtual environment, a fresh clone) name the same feature caches, and changed
+    weights never reuse a cache."""
     path = Path(path).expanduser().resolve()
     if not path.is_file():
         raise WeightsUnavailableError(f"weights_path={str(path)!r} is not a file; pass the path of the network's state_dict (.pth).")
     stat = path.stat()
-    return f"file:{path}:{stat.st_size}:{stat.st_mtime_ns}"
+    return f"file:blake2b:{_content_digest(str(path), stat.st_size, stat.st_mtime_ns)}"
+
+
+@functools.cache
+def _content_digest(path: str, size: int, mtime_ns: int) -> str:
+    """Digest of a file's bytes, read once per process for a given size and modification time
+    (VGG-16's 528 MB take about a second)."""
+    digest = hashlib.blake2b(digest_size=12)
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 22):
+            digest.update(chunk)
+    return digest.hexdigest()
 
 
 def torchvision_state(arch: str, weights: str | None, weights_path: str | Path | None) -> dict[str, Tensor]:
