@@ -5,6 +5,9 @@ from __future__ import annotations
 import dataclasses
 import doctest
 import functools
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -130,6 +133,18 @@ def test_overlapped_rendering_records_the_same_bytes(env: TabletopEnv, controlle
     assert torch.equal(overlapped.step(controller(start))["next", "previous_pixels"], first)
     with pytest.raises(RuntimeError, match="overlap_rendering=True"):
         env.final_pixels()
+
+
+def test_a_world_dropped_while_its_picture_is_drawn_waits_for_it() -> None:
+    """An overlapped env left mid-episode frees its world with a picture in flight: that
+    crashed the renderer (segfault) until the world waited for it. In a fresh process, so a
+    crash fails this test instead of the run."""
+    code = ("from mmlang.sim.tabletop import Placement, Tabletop; from mmlang.sim.world import CameraConfig, WorldConfig\n"
+            "world = WorldConfig(camera=CameraConfig(width=398, height=224))\n"
+            "for _ in range(30):\n"
+            "    t = Tabletop(world); t.set_objects([Placement('banana', 'yellow', 0.26, 0.0, 0.3)]); t.submit_picture(); del t\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=os.environ, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
 
 
 class _NoPush(PushLeft):

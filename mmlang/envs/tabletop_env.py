@@ -196,8 +196,6 @@ class TabletopEnv(EnvBase):
         rng = np.random.default_rng(episode_seed)
         objects = [(obj, colour)] + ([(distractor[1], distractor[0])] if distractor else [])
         placements = sample_placements(rng, self.world, objects)
-        if self.tabletop is not None and self.tabletop.picture_pending:
-            self.tabletop.collect_picture()  # an episode left before its end (a failed attempt)
         # A fresh world per episode (about 3 ms): PhysX keeps state across removed actors, and
         # an episode's bytes must not depend on the episodes simulated before it.
         self.tabletop = Tabletop(self.world)

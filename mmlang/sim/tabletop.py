@@ -216,6 +216,12 @@ class Tabletop:
         self.scene.update_render()
         self.camera.take_picture()
 
+    def __del__(self) -> None:
+        # A picture still being drawn uses this scene's buffers: freeing the scene under it
+        # crashes the renderer, so a world dropped mid-episode waits for its last picture.
+        if getattr(self, "_pending", None) is not None:
+            self.collect_picture()
+
     @property
     def picture_pending(self) -> bool:
         """Whether a submitted picture has not been collected yet."""
