@@ -117,8 +117,9 @@ class Tabletop:
         self.objects: list[sapien.Entity] = []
         #: The last picture and the poses of every entity it was rendered from (see ``submit_picture``).
         self._picture: tuple[np.ndarray, np.ndarray] | None = None
-        #: The poses of the picture being rendered (``submit_picture``), None when none is.
-        self._pending: np.ndarray | None = None
+        #: The picture asked for by ``submit_picture`` and not yet collected: its poses, and
+        #: whether the renderer is drawing it (False: the last picture is reused). None when none is.
+        self._pending: tuple[np.ndarray, bool] | None = None
 
     def _build_room(self) -> None:
         scene, cfg = self.scene, self.config
@@ -210,11 +211,11 @@ class Tabletop:
         if self._pending is not None:
             raise RuntimeError("a picture is already being rendered; collect_picture() it first")
         poses = np.array([[*e.pose.p, *e.pose.q] for e in self.scene.entities], dtype=np.float32)
-        self._pending = poses
-        if self._picture is not None and np.array_equal(poses, self._picture[0]):
-            return
-        self.scene.update_render()
-        self.camera.take_picture()
+        drawing = self._picture is None or not np.array_equal(poses, self._picture[0])
+        self._pending = (poses, drawing)
+        if drawing:
+            self.scene.update_render()
+            self.camera.take_picture()
 
     def __del__(self) -> None:
         # A picture still being drawn uses this scene's buffers: freeing the scene under it
@@ -231,8 +232,8 @@ class Tabletop:
         """The picture started by the last ``submit_picture``, waiting for it if need be."""
         if self._pending is None:
             raise RuntimeError("no picture is being rendered; submit_picture() first")
-        poses, self._pending = self._pending, None
-        if self._picture is None or not np.array_equal(poses, self._picture[0]):
+        (poses, drawing), self._pending = self._pending, None
+        if drawing:
             rgba = self.camera.get_picture("Color")
             self._picture = (poses, (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8))
         return self._picture[1].copy()

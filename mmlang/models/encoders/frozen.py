@@ -62,11 +62,8 @@ def file_identity(path: str | Path) -> str:
 def _content_digest(path: str, size: int, mtime_ns: int) -> str:
     """Digest of a file's bytes, read once per process for a given size and modification time
     (VGG-16's 528 MB take about a second)."""
-    digest = hashlib.blake2b(digest_size=12)
     with open(path, "rb") as f:
-        while chunk := f.read(1 << 22):
-            digest.update(chunk)
-    return digest.hexdigest()
+        return hashlib.file_digest(f, lambda: hashlib.blake2b(digest_size=12)).hexdigest()
 
 
 def torchvision_state(arch: str, weights: str | None, weights_path: str | Path | None) -> dict[str, Tensor]:
