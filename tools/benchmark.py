@@ -9,7 +9,9 @@ generation: recorded interactions (physics, IK, rendering), rendering in step an
     with the next frame's simulation, vs a render-only loop of the same scene at the same size
     and shader (the renderer's ceiling).
 workers: dataset generation with 1 and 2 worker processes (scaling ratio), recorded frames/s
-    against the render-only ceiling of the same scene and size.
+    against the render-only ceiling of the same scene and size, and how many of the machine's
+    cores each setting keeps busy (CPU time of this process and its workers over wall time):
+    a second worker can only add what one leaves idle.
 profile: where a recorded frame's time goes (cProfile over generating a split with one worker):
     physics substeps, IK solves, drive updates, rendering (its submission, and the wait for the
     picture that overlapping with the next frame's simulation did not hide), readback, scene
@@ -24,6 +26,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -97,6 +101,11 @@ def render_only_fps(world: WorldConfig, frames: int = 200) -> float:
     return frames / (time.perf_counter() - start)
 
 
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and of its finished child processes."""
+    return sum(u.ru_utime + u.ru_stime for u in map(resource.getrusage, (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)))
+
+
 def bench_workers(size: tuple[int, int], episodes: int) -> dict:
     from mmlang.data.conditions import TRAIN, Condition
     from mmlang.data.generate import generate
@@ -108,14 +117,17 @@ def bench_workers(size: tuple[int, int], episodes: int) -> dict:
     result = {"benchmark": "workers", "size": f"{size[0]}x{size[1]}", "episodes": episodes}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as root:
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), cpu_seconds()
             path = generate(spec, root, workers=workers, progress=False)
             seconds = time.perf_counter() - start  # process start and shader compilation included
+            busy = (cpu_seconds() - cpu_start) / seconds
             frames = int(open_split(path)[LENGTH].sum())
+        result[f"cores_busy_{workers}_worker"] = busy
         result[f"episodes_per_s_{workers}_worker"] = episodes / seconds
         result[f"frames_per_s_{workers}_worker"] = frames / seconds
     result["scaling"] = result["episodes_per_s_2_worker"] / result["episodes_per_s_1_worker"]
     result["render_only_fps"] = render_only_fps(spec.world)
+    result["cores"] = os.cpu_count()
     result["ratio_2_workers_to_ceiling"] = result["frames_per_s_2_worker"] / result["render_only_fps"]
     return result
 
