@@ -185,22 +185,20 @@ class StudyTable:
                 [s.mean if s else math.nan for s in spreads],
                 [s.percent() if s else MISSING if c in expected else "" for c, s in zip(STUDY_CONDITIONS, spreads)],
                 [0.0 if s is None or math.isnan(s.std) else s.std for s in spreads])
-        labels = [f"{v.upper()} {c.upper()}\n{dict(COLUMNS)[column]}"
-                  for v, c, column in (condition.split("_", 2) for condition in STUDY_CONDITIONS)]
+        labels = ["{} {}\n{}".format(*condition_label(condition).split(" ", 2)) for condition in STUDY_CONDITIONS]
         return grouped_accuracy_bars(path, labels, series, f"generalization {self.metric} (mean ± std)")
 
     def plot_interactions(self, path: str | Path) -> Path:
         """Sentence accuracy on each held-out interaction, per condition (mean ± std)."""
         rows, values, texts = [], [], []
         for block in self.blocks():
-            for column, label in COLUMNS:
+            for column, _ in COLUMNS:
                 condition = block.condition(column)
                 if condition is None:
                     continue
                 cell = self.cells.get((condition, block.joints))
                 spreads = [cell.interactions.get(s) if cell else None for s in self.held_out]
-                rows.append(f"{block.visibility.upper()} {block.colours.upper()} {label}"
-                            + ("" if block.joints else ", no joints"))
+                rows.append(condition_label(condition) + ("" if block.joints else ", no joints"))
                 values.append([s.mean if s else math.nan for s in spreads])
                 texts.append([s.percent() if s else MISSING for s in spreads])
         return accuracy_heatmap(path, rows, list(self.held_out), values, texts,
