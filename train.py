@@ -3,7 +3,7 @@
     python train.py                                  # the default experiment (2 CPU cores: ~11 min, ~2 once its data exist)
     python train.py experiment=ablation_no_joints    # the same without joint input
     python train.py experiment=study data=v2_c6_o9_notx_a4 seed=1
-    python train.py ckpt_path=outputs/.../checkpoints/last.ckpt   # resume
+    python train.py hydra.run.dir=<an interrupted run's dir>        # continues from its last.ckpt
     python train.py -m grid=small                    # the study's grid: 30 experiments x 3 seeds
 
 Data are generated on first use (content-addressed under paths.data_dir) and shared by every
@@ -36,7 +36,6 @@ def main(cfg: DictConfig) -> float:
             datamodule, _, _ = build(cfg)
             datamodule.prepare_data()
             return math.nan  # nothing trained, nothing measured
-        grid_run.resume_if_interrupted(cfg)
     try:
         metrics = run(cfg)
     except Exception:

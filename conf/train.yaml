@@ -5,7 +5,7 @@ defaults:
   - _self_
   - data: v1_c6_o4_a4
   - scale: small
-  - model: fusion_lstm
+  - model: fusion
   - trainer: default
   - logger: default
   - callbacks: default

@@ -2,26 +2,25 @@
 
 Each (scale, experiment, seed) has a fixed output folder. A run whose results.json exists
 there, or in its committed copy under ``experiments/results/``, is skipped before any data
-work; a run interrupted mid-training resumes from its last checkpoint. Finished results are
+work; a run interrupted mid-training resumes from its last checkpoint (``mmlang.training.run``
+does that for every run whose run dir holds one). Finished results are
 copied to the committed place, so a fresh clone resumes where the grid stopped.
 """
 
 from __future__ import annotations
 
-import json
 import logging
-import os
-import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from lightning.pytorch.utilities import rank_zero_only
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig
 
 from mmlang.callbacks.report import RESULTS_FILE
 from mmlang.data.conditions import TRAIN, VAL
+from mmlang.files import anchored, read_json, write_atomic
 from mmlang.metrics.repeats import differing_keys
 from mmlang.metrics.study_table import uses_joints
 from mmlang.training import ConfigError, resolved_config
@@ -69,7 +68,6 @@ class GridRun:
 
     results: Path  # <output dir>/results.json
     stored: Path  # <grid.results_dir>/<experiment>/seed_<k>/results.json
-    last_checkpoint: Path | None  # written by callbacks.best_checkpoint (save_last)
 
     @classmethod
     def of(cls, cfg: DictConfig) -> GridRun | None:
@@ -80,9 +78,7 @@ class GridRun:
         if cfg.experiment_name != expected:
             raise ConfigError(f"grid runs are named after their condition: experiment_name {cfg.experiment_name!r} "
                               f"should be {expected!r}; pick a grid experiment, e.g. experiment=grid/{expected}")
-        checkpoints = OmegaConf.select(cfg, "callbacks.best_checkpoint.dirpath")
-        return cls(Path(cfg.paths.output_dir) / RESULTS_FILE, Path(cfg.grid.results_dir) / cfg.grid.run / RESULTS_FILE,
-                   Path(checkpoints) / "last.ckpt" if checkpoints else None)
+        return cls(Path(cfg.paths.output_dir) / RESULTS_FILE, anchored(cfg.grid.results_dir) / cfg.grid.run / RESULTS_FILE)
 
     def finished(self, cfg: DictConfig) -> dict[str, Any] | None:
         """The results of this run if it has finished (stored copy first), else None.
@@ -92,7 +88,8 @@ class GridRun:
         """
         for path in (self.stored, self.results):
             if path.is_file():
-                finished = json.loads(path.read_text())
+                finished = read_json(path, f"delete it and rerun the grid: run {cfg.grid.run} is then trained again "
+                                     "(from its last.ckpt if one is left)", required=("metrics", "config"))
                 differ = differing_keys(finished, {"config": resolved_config(cfg)})
                 if differ:
                     raise ConfigError(f"{path} was made with another config (it differs in {differ[:5]}); "
@@ -104,17 +101,7 @@ class GridRun:
                 return finished
         return None
 
-    def resume_if_interrupted(self, cfg: DictConfig) -> None:
-        """Continue from the last checkpoint of an earlier, unfinished attempt at this run."""
-        if cfg.ckpt_path is None and self.last_checkpoint is not None and self.last_checkpoint.is_file():
-            log.info("grid: %s resumes from %s", cfg.grid.run, self.last_checkpoint)
-            with open_dict(cfg):
-                cfg.ckpt_path = str(self.last_checkpoint)
-
     @rank_zero_only
     def publish(self) -> None:
         """Copy the run's results.json to its committed place (whole or not at all)."""
-        self.stored.parent.mkdir(parents=True, exist_ok=True)
-        partial = self.stored.with_name(f".{self.stored.name}.{os.getpid()}")
-        shutil.copyfile(self.results, partial)
-        partial.replace(self.stored)
+        write_atomic(self.stored, self.results.read_text())

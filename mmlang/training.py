@@ -1,9 +1,15 @@
 """The training entry point's work: build everything from a composed config, check it before
-anything slow happens, generate missing data, train, and evaluate every set of the study."""
+anything slow happens, generate missing data, train (or continue an interrupted training), and
+evaluate every set of the study.
+
+Resuming: every run writes ``checkpoints/last.ckpt`` after each epoch (callbacks.last_checkpoint).
+Rerunning the same command in the same run dir (or a grid run) continues from it, and the
+checkpoint carries the random states, so the results equal an uninterrupted run's."""
 
 from __future__ import annotations
 
 import logging
+import re
 import resource
 import time
 from collections.abc import Mapping, Sequence
@@ -14,11 +20,14 @@ import lightning as L
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+import torch
 
-from mmlang.callbacks import StudyReport
+from mmlang.callbacks import ConfigInCheckpoint, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
+from mmlang.files import PROJECT_ROOT
 from mmlang.keys import TARGET_KEYS
-from mmlang.models import FusionLSTM
+from mmlang.metrics.repeats import config_differences
+from mmlang.models import LanguageLearner
 
 log = logging.getLogger(__name__)
 
@@ -27,18 +36,20 @@ class ConfigError(ValueError):
     """A config that cannot work, found before data generation or training starts."""
 
 
-def build(cfg: DictConfig) -> tuple[StudyDataModule, FusionLSTM, L.Trainer]:
+def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]:
     """Instantiate data, model and trainer; fails fast with a message that names the fix."""
+    _check_epochs(cfg)
     try:
         model = instantiate(cfg.model, _convert_="all")  # plain containers: checkpoints load weights-only
     except Exception as error:  # noqa: BLE001  (Hydra wraps the real cause)
         raise ConfigError(f"cannot build the model from cfg.model: {_root_cause(error)}. Check the "
                           "model/encoders choice and its arguments (python train.py --cfg job shows them).") from error
-    if not isinstance(model, FusionLSTM):
-        raise ConfigError(f"cfg.model must build a mmlang.models.FusionLSTM (or subclass), got {type(model).__name__}")
+    if not isinstance(model, LanguageLearner):
+        raise ConfigError(f"cfg.model must build a mmlang.models.LanguageLearner subclass (conf/model/), got {type(model).__name__}")
     datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
                             features=model.cached_features())
     callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values() if c is not None]
+    callbacks += [RandomStateResume(), ConfigInCheckpoint(resolved_config(cfg)["model"])]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     return datamodule, model, trainer
@@ -66,17 +77,117 @@ def resolved_config(cfg: DictConfig) -> dict[str, Any]:
             for k, v in cfg.items() if k != "hydra"}
 
 
+def _check_epochs(cfg: DictConfig) -> None:
+    max_epochs = OmegaConf.select(cfg, "trainer.max_epochs")
+    fast = OmegaConf.select(cfg, "trainer.fast_dev_run", default=False)
+    if cfg.train and not fast and max_epochs is not None and (max_epochs == 0 or max_epochs < -1):
+        raise ConfigError(f"trainer.max_epochs={max_epochs} trains nothing: give trainer.max_epochs>=1 "
+                          "(or train=false ckpt_path=<file.ckpt> to evaluate a checkpoint)")
+
+
+def last_checkpoint(cfg: DictConfig) -> Path | None:
+    """Where this run writes the state after each epoch (None without callbacks.last_checkpoint)."""
+    node = OmegaConf.select(cfg, "callbacks.last_checkpoint")
+    return None if node is None else Path(node.dirpath) / f"{node.filename}.ckpt"
+
+
+def checkpoint_to_load(cfg: DictConfig) -> Path | None:
+    """The checkpoint this run starts from: ``ckpt_path`` (which must exist), else, when
+    training, the run dir's own ``last.ckpt`` left by an interrupted attempt; None for a fresh run."""
+    given = None if OmegaConf.is_missing(cfg, "ckpt_path") else cfg.ckpt_path
+    if given is not None:
+        path = Path(given).expanduser()
+        if not path.is_file():
+            raise ConfigError(f"ckpt_path={given!r} is not a file; give the .ckpt of a run "
+                              "(<run dir>/checkpoints/last.ckpt or best-epoch*.ckpt)")
+        return path
+    if not cfg.train:
+        raise ConfigError("train=false (eval.py) evaluates a checkpoint: give ckpt_path=<file.ckpt>")
+    own = last_checkpoint(cfg)
+    return own if own is not None and own.is_file() else None
+
+
+def check_checkpoint_fits(path: Path, model: L.LightningModule, model_config: dict[str, Any]) -> dict[str, Any]:
+    """Load ``path`` and refuse it, naming the differing keys and the overrides that fix them,
+    when its weights do not fit ``model`` (built from ``model_config``); returns the checkpoint."""
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as error:  # noqa: BLE001  (truncated, or not a checkpoint at all)
+        raise ConfigError(f"{path} cannot be read as a checkpoint ({type(error).__name__}: {error}); "
+                          "delete it (a rerun then starts that run afresh) or give another ckpt_path") from error
+    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
+        raise ConfigError(f"{path} is not a Lightning checkpoint (no state_dict); give the .ckpt a run wrote")
+    theirs, ours = checkpoint["state_dict"], model.state_dict()
+    wrong = sorted({*(set(theirs) ^ set(ours)), *(k for k in set(theirs) & set(ours) if theirs[k].shape != ours[k].shape)})
+    if wrong:
+        saved = checkpoint.get(ConfigInCheckpoint.KEY)
+        differing = [] if saved is None else [key for key, _, _ in config_differences(saved, model_config)]
+        fix = (" ".join(_override(f"model.{key}", _lookup(saved, key), _lookup(model_config, key) is not _ABSENT)
+                        for key in differing) if differing else
+               "the model overrides of the run that wrote it (its .hydra/overrides.yaml)")
+        shapes = "; ".join(f"{k}: {_shape(theirs.get(k))} in the checkpoint, {_shape(ours.get(k))} here" for k in wrong[:4])
+        raise ConfigError(f"{path} does not fit this config's model ({len(wrong)} differing weights, e.g. {shapes}). "
+                          f"Build the checkpoint's model: add {fix}")
+    return checkpoint
+
+
+def _shape(tensor: torch.Tensor | None) -> str:
+    return "absent" if tensor is None else str(list(tensor.shape))
+
+
+def _override(key: str, value: Any, present: bool) -> str:
+    """The command-line override that sets ``key`` to the checkpoint's ``value`` (``+`` adds a
+    key this config lacks; ``~`` removes one the checkpoint's config lacked)."""
+    if not present:
+        return f"+{key}={_hydra_value(value)}"
+    return f"~{key}" if value is _ABSENT else f"{key}={_hydra_value(value)}"
+
+
+def _hydra_value(value: Any) -> str:
+    """A value in Hydra's override grammar: ``null``, ``true``, ``[a,b]``, ``{k:v}``, quoted strings."""
+    if value is None or value is _ABSENT:
+        return "null"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{_hydra_value(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ",".join(_hydra_value(v) for v in value) + "]"
+    text = str(value)
+    return text if re.fullmatch(r"[\w./-]+", text) else "'" + text.replace("'", "\\'") + "'"
+
+
+def _lookup(config: dict[str, Any], dotted: str) -> Any:
+    """The value at ``dotted`` in a nested dict, or ``_ABSENT``."""
+    node: Any = config
+    for key in dotted.split("."):
+        if not isinstance(node, dict) or key not in node:
+            return _ABSENT
+        node = node[key]
+    return node
+
+
+_ABSENT = object()
+
+
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Everything ``python train.py`` does; returns the metrics written to results.json."""
     start = time.perf_counter()
     L.seed_everything(cfg.seed, workers=True)
     datamodule, model, trainer = build(cfg)
+    ckpt = checkpoint_to_load(cfg)
+    resumed = None
+    if ckpt is not None:
+        state = check_checkpoint_fits(ckpt, model, resolved_config(cfg)["model"])
+        resumed = {"checkpoint": str(ckpt), "epoch": int(state.get("epoch", 0)), "global_step": int(state.get("global_step", 0))}
+        if cfg.train:
+            log.info("resuming from %s: %d epochs done (step %d); training continues from there",
+                     ckpt, resumed["epoch"] + 1, resumed["global_step"])
+    log.info("data: %s; run dir: %s (relative paths are anchored at %s)", datamodule.root, cfg.paths.output_dir, PROJECT_ROOT)
     datamodule.prepare_data()  # missing splits and feature caches (both resume)
     generated = time.perf_counter()
     if cfg.train:
-        trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path)
-    elif cfg.ckpt_path is None:
-        raise ConfigError("train=false evaluates a checkpoint: give ckpt_path=<file.ckpt>")
+        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt)
     trained = time.perf_counter()
     report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
     if report is not None:
@@ -84,10 +195,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             "config": resolved_config(cfg),
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()},
             "seconds": {"data": generated - start, "training": trained - generated},
+            "resumed_from": resumed,
+            "epochs_trained": trainer.current_epoch if cfg.train else None,
             "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
         }
-    ckpt = None if cfg.train else cfg.ckpt_path
-    trainer.test(model, datamodule=datamodule, ckpt_path=ckpt, verbose=False)
+    trainer.test(model, datamodule=datamodule, ckpt_path=None if cfg.train else ckpt, verbose=False)
     if report is not None:
         log.info("results: %s", Path(report.output_dir) / "results.json")
         return report.metrics

@@ -4,12 +4,15 @@ only a few."""
 
 from __future__ import annotations
 
+import os
 import runpy
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import lightning as L
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
@@ -57,3 +60,15 @@ def run_cli(script: str, *args: str) -> None:
         runpy.run_path(str(ROOT / script), run_name="__main__")
     finally:
         sys.argv = argv
+
+
+class KillAtBatch(L.Callback):
+    """Kills its own process with SIGKILL (no clean-up, no handlers) when training reaches
+    ``batch`` of ``epoch``: a crash in the middle of an epoch, at a reproducible point."""
+
+    def __init__(self, epoch: int, batch: int) -> None:
+        self.epoch, self.batch = epoch, batch
+
+    def on_train_batch_start(self, trainer: L.Trainer, pl_module: L.LightningModule, batch: Any, batch_idx: int) -> None:
+        if trainer.current_epoch == self.epoch and batch_idx == self.batch:
+            os.kill(os.getpid(), signal.SIGKILL)

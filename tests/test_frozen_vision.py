@@ -20,7 +20,7 @@ from mmlang.data.generate import generate
 from helpers import config_arguments
 from mmlang.data.storage import DATA_DIR, DatasetError, SplitSpec, open_split, world_from_config
 from mmlang.keys import SPLIT_KEYS
-from mmlang.models import FusionLSTM
+from mmlang.models import FusionNetwork
 from mmlang.models.encoders import (
     EfficientNetLite0Features,
     FrozenVisionEncoder,
@@ -96,7 +96,7 @@ def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[s
     assert backbone.feature_size == size and backbone(frames).shape == (2, 3, size)
     vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", without=("backbone",)),
                                     "backbone": backbone, "out_features": 16})
-    model = FusionLSTM(**{**config_arguments("model", without=("encoders",)),
+    model = FusionNetwork(**{**config_arguments("model", without=("encoders",)),
                           "encoders": {"vision": vision, "joints": JointEncoder(), "language": LanguageEncoder()}})
     assert model.in_features == 16 + 6 + 24
     assert not any(k.startswith("encoders.vision.backbone") for k in model.state_dict())  # frozen: not checkpointed

@@ -16,7 +16,7 @@ from torch.utils.data import BatchSampler, DataLoader, RandomSampler, Sequential
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
 from mmlang.metrics import decode_sentences, sentence_match
 from helpers import PLUGINS, composed, config_arguments
-from mmlang.models import FusionLSTM, LSTMCore, SlotCurriculum, mask_words
+from mmlang.models import FusionNetwork, LSTMCore, SlotCurriculum, mask_words
 from mmlang.models.curriculum import MASK_NEURON_INDEX, MASK_NEURON_SLOTS
 from mmlang.models.encoders import (
     ConvEncoder,
@@ -73,10 +73,10 @@ def encoders(joints: bool = True, dropout: float = 0.0) -> dict[str, nn.Module]:
     return out
 
 
-def small_model(**kwargs) -> FusionLSTM:
+def small_model(**kwargs) -> FusionNetwork:
     kwargs.setdefault("encoders", encoders())
     kwargs.setdefault("core", partial(LSTMCore, hidden_size=32, num_layers=1, dropout=0.0))
-    return FusionLSTM(**{**config_arguments("model", without=("encoders", "core")), **kwargs})
+    return FusionNetwork(**{**config_arguments("model", without=("encoders", "core")), **kwargs})
 
 
 def conv_encoder(**changes) -> ConvEncoder:
@@ -293,11 +293,11 @@ def test_hydra_config_composes_and_swaps_encoders() -> None:
 
 
 def test_custom_core_plugs_in_through_config(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The README's GRU core (experiments/plugins), built from the YAML's core settings."""
+    """The README's feed-forward core (experiments/plugins), built from the YAML's core settings."""
     monkeypatch.syspath_prepend(str(PLUGINS))
-    core = instantiate(composed("model.core._target_=gru_core.GRUCore", "model.core.hidden_size=16").model.core)
+    core = instantiate(composed("model.core._target_=feedforward_core.FeedForwardCore", "model.core.hidden_size=16").model.core)
     model = small_model(core=core)
-    assert type(model.core).__name__ == "GRUCore" and model.head.in_features == 16
+    assert type(model.core).__name__ == "FeedForwardCore" and model.head.in_features == 16
     before = [p.detach().clone() for p in model.core.parameters()]
     trainer = L.Trainer(fast_dev_run=1, accelerator="cpu", logger=False, enable_progress_bar=False, enable_model_summary=False)
     data = synthetic_data(8)

@@ -4,6 +4,10 @@ runs resume from checkpoints, and bad configs fail before any data work."""
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,7 +15,7 @@ import torch
 import torchvision
 from torch import nn
 
-from helpers import CONF, PLUGINS, compose_run
+from helpers import CONF, PLUGINS, ROOT, compose_run, composed
 from mmlang.metrics.repeats import load_runs, summarize
 from mmlang.training import ConfigError, run
 
@@ -98,6 +102,8 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     ("model.encoders.vision._target_=mmlang.models.encoders.NoSuchEncoder", "cannot build the model"),
     ("model/encoders/vision=vgg16", "vgg16 IMAGENET1K_V1 weights"),
     ("data.condition.visible_objects=3", "visible_objects"),
+    ("model.monitor=val/free_running/sentense_acc", "not a metric this model logs"),
+    ("trainer.max_epochs=0", "trains nothing"),
 ])
 def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_path: Path) -> None:
     cfg = compose_run(tmp_path, tmp_path / "data", "scale=tiny", "logger=csv", override)
@@ -106,19 +112,85 @@ def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_
     assert not (tmp_path / "data").exists()
 
 
+def test_a_run_killed_mid_epoch_resumes_to_the_same_results(tmp_path: Path, data_dir: Path) -> None:
+    """kill -9 in the middle of epoch 2, the same command again in the same run dir: it says it
+    resumes, continues from last.ckpt (epoch 1's state), and ends with the weights and metrics of
+    a run that was never interrupted (the checkpoint carries the random states)."""
+    args = ["experiment=tiny", "trainer.max_epochs=4", "data.batch_size=4", f"paths.data_dir={data_dir}"]
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+
+    def train(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, str(ROOT / "train.py"), *args, f"hydra.run.dir={run_dir}", *extra],
+                              env=env, capture_output=True, text=True, timeout=600)
+
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    assert train(whole).returncode == 0
+    killed = train(cut, "+callbacks.kill._target_=helpers.KillAtBatch", "+callbacks.kill.epoch=2", "+callbacks.kill.batch=2")
+    assert killed.returncode == -signal.SIGKILL and not (cut / "results.json").exists()
+    assert torch.load(cut / "checkpoints" / "last.ckpt", weights_only=False)["epoch"] == 1  # the last finished epoch
+    resumed = train(cut)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "resuming from" in (cut / "train.log").read_text()
+    weights = [torch.load(d / "checkpoints" / "last.ckpt", weights_only=False)["state_dict"] for d in (whole, cut)]
+    assert weights[0].keys() == weights[1].keys()
+    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    results = [json.loads((d / "results.json").read_text()) for d in (whole, cut)]
+    assert results[1]["metrics"] == results[0]["metrics"]
+    assert results[1]["resumed_from"]["epoch"] == 1 and results[0]["resumed_from"] is None
+
+
+def test_last_checkpoint_is_the_last_epoch_whatever_the_metric_did(tmp_path: Path, data_dir: Path) -> None:
+    """last.ckpt follows the epochs, not the monitored metric; no last-v1.ckpt beside it."""
+    run(compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=3"))
+    checkpoints = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    assert "last.ckpt" in checkpoints and not any(name.startswith("last-v") for name in checkpoints)
+    assert torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)["epoch"] == 2
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory, data_dir: Path) -> Path:
+    out = tmp_path_factory.mktemp("tiny_run")
+    run(compose_run(out, data_dir, "experiment=tiny", "trainer.max_epochs=1"))
+    return out / "checkpoints" / "last.ckpt"
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ([], "give ckpt_path"),
+    (["ckpt_path=/no/such/file.ckpt"], "is not a file"),
+    (["ckpt_path={ckpt}", "model.core.hidden_size=64"], "add model.core.hidden_size=256"),
+    (["ckpt_path={ckpt}", "~model.encoders.joints"], "model.encoders.joints="),
+])
+def test_eval_refuses_a_missing_or_unfitting_checkpoint_before_any_data_work(
+        overrides: list[str], message: str, tmp_path: Path, tiny_checkpoint: Path) -> None:
+    cfg = compose_run(tmp_path, tmp_path / "data", "experiment=tiny",
+                      *(o.format(ckpt=tiny_checkpoint) for o in overrides), config_name="eval")
+    with pytest.raises(ConfigError, match=message):
+        run(cfg)
+    assert not (tmp_path / "data").exists()
+
+
+def test_paths_are_anchored_at_the_project_root_from_any_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MMLANG_DATA_DIR", raising=False)
+    cfg = composed("grid=small", "experiment=grid/v1_c6_o4_a4", hydra=True)
+    assert cfg.data.root == str(ROOT / "data")
+    assert cfg.grid.results_dir == str(ROOT / "experiments" / "results" / "small")
+    assert cfg.hydra.run.dir == str(ROOT / "outputs" / "grid" / "small" / "v1_c6_o4_a4" / "seed_0")
+
+
 def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_dir: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """The README's example: subclasses outside mmlang, picked by a config _target_."""
     monkeypatch.syspath_prepend(str(PLUGINS))
     cfg = compose_run(tmp_path, data_dir, "scale=tiny", "logger=csv", "+trainer.fast_dev_run=true",
-                      "model.core._target_=gru_core.GRUCore",
+                      "model.core._target_=feedforward_core.FeedForwardCore",
                       f"hydra.searchpath=[file://{PLUGINS}/conf]", "model/encoders/vision=edge")
     run(cfg)
     results = json.loads((tmp_path / "results.json").read_text())
-    assert results["config"]["model"]["core"]["_target_"] == "gru_core.GRUCore"
+    assert results["config"]["model"]["core"]["_target_"] == "feedforward_core.FeedForwardCore"
     assert results["config"]["model"]["encoders"]["vision"]["_target_"] == "edge_encoder.EdgeEncoder"
     readme = (PLUGINS.parents[1] / "README.md").read_text()
-    code = (PLUGINS / "gru_core.py").read_text().split('"""', 2)[2].strip()
+    code = (PLUGINS / "feedforward_core.py").read_text().split('"""', 2)[2].strip()
     assert code in readme  # the README shows the file that this test trains with
 
 

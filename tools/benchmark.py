@@ -204,7 +204,7 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
     from mmlang.data.features import compute_features, with_features
     from mmlang.data.generate import generate
     from mmlang.data.storage import SplitSpec, load_split, world_from_config
-    from mmlang.models import FusionLSTM
+    from mmlang.models import FusionNetwork
     from mmlang.models.curriculum import mask_words
 
     condition = Condition(name="bench", actions=["pushed left", "pushed right"], visible_objects=1,
@@ -218,7 +218,7 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
         with initialize_config_dir(conf, version_base="1.3"):
             model_cfg = compose("train", overrides=[f"model/encoders/vision={vision}"]).model
 
-        def model() -> FusionLSTM:
+        def model() -> FusionNetwork:
             torch.manual_seed(0)
             return instantiate(model_cfg, _convert_="all", scheduler=None)
 

@@ -11,15 +11,15 @@ grid:
   # One run's folder, the same under outputs/ and under results_dir.
   run: ${experiment_name}/seed_${seed}
   # Where finished runs' results.json are copied (commit them: a fresh clone resumes too).
-  results_dir: experiments/results/${grid.scale}
+  results_dir: ${paths.root_dir}/experiments/results/${grid.scale}
   # true: only generate the datasets and feature caches (cluster phase 1, experiments/README.md).
   prepare_only: false
 
 hydra:
   run:
-    dir: outputs/grid/${grid.scale}/${grid.run}
+    dir: ${paths.root_dir}/outputs/grid/${grid.scale}/${grid.run}
   sweep:
-    dir: outputs/grid/${grid.scale}
+    dir: ${paths.root_dir}/outputs/grid/${grid.scale}
     subdir: ${grid.run}
   sweeper:
     # Experiment-major: a condition's three seeds run one after another. Overrides on the

@@ -1,8 +1,8 @@
 # @package hydra
 run:
-  dir: outputs/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
+  dir: ${paths.root_dir}/outputs/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
 sweep:
-  dir: outputs/${experiment_name}/multirun_${now:%Y-%m-%d_%H-%M-%S}
+  dir: ${paths.root_dir}/outputs/${experiment_name}/multirun_${now:%Y-%m-%d_%H-%M-%S}
   subdir: ${hydra.job.num}
 job:
   chdir: false

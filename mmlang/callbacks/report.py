@@ -3,7 +3,6 @@ a printed table, confusion matrices and example sentences as pictures (and in wa
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -17,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import torch  # noqa: E402
 from lightning.pytorch.loggers import WandbLogger  # noqa: E402
 
+from mmlang.files import write_json_atomic  # noqa: E402
 from mmlang.keys import MASK, WORD  # noqa: E402
 from mmlang.language import VOCABULARY  # noqa: E402
 from mmlang.metrics import decode_sentences, sentence_text  # noqa: E402
@@ -51,7 +51,7 @@ class StudyReport(L.Callback):
         self.output_dir.mkdir(parents=True, exist_ok=True)
         examples = self._examples(trainer, pl_module)
         payload = {"metrics": self.metrics, "examples": examples, **self.context}
-        (self.output_dir / RESULTS_FILE).write_text(json.dumps(payload, indent=2, default=str))
+        write_json_atomic(self.output_dir / RESULTS_FILE, payload, default=str)
         images = {f"confusion/{s}/{m}": self._confusion_png(s, m, vals["confusion"])
                   for s, modes in pl_module.results.items() for m, vals in modes.items()}
         images["sentence_accuracy"] = self._summary_png()

@@ -9,6 +9,7 @@ from typing import Any
 from tensordict import TensorDict
 
 from mmlang.data.conditions import EpisodeSpec
+from mmlang.files import write_atomic
 from mmlang.keys import LENGTH, PIXELS, WORD
 from mmlang.visualize import contact_sheet
 
@@ -64,4 +65,4 @@ def write_card(path: Path, meta: dict[str, Any], td: TensorDict, plan: list[Epis
         f"## Sample episodes\n\n![samples]({SHEET_FILE})",
         "",
     ]
-    (path / CARD_FILE).write_text("\n".join(lines))
+    write_atomic(path / CARD_FILE, "\n".join(lines))

@@ -15,6 +15,7 @@ from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
+from mmlang.files import anchored
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH
 
 
@@ -71,7 +72,7 @@ class StudyDataModule(L.LightningDataModule):
             schedule (LR patience) meaningful.
         keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``), besides ``BATCH_KEYS``.
         features: per-frame features to cache and serve, by batch key (a frozen backbone's,
-            from ``FusionLSTM.cached_features()``): computed once per split in ``prepare_data``,
+            from ``FusionNetwork.cached_features()``): computed once per split in ``prepare_data``,
             stored beside the split, loaded with it.
     """
 
@@ -88,7 +89,7 @@ class StudyDataModule(L.LightningDataModule):
         if missing:
             raise ValueError(f"episodes lacks {missing}; give train, val and test counts")
         self.condition = condition
-        self.root = Path(root)
+        self.root = anchored(root)
         self.test_sets = list(test_sets)
         #: Test-loop sets, in ``test_dataloader`` order, with the names their metrics carry.
         self.test_set_names = ([f"{TRAIN}_final", f"{VAL}_final"] if report_training_sets else []) + self.test_sets

@@ -5,12 +5,12 @@ per machine (in ``prepare_data``) and serves them like any other key. The cache 
 split's folder under ``features/<digest of the extractor's fingerprint>/``: its own
 memory-mapped arrays, never written into the split itself. Like generation it is resumable
 (episodes are marked done one by one) and checked (a CRC per episode; a cache made by another
-extractor, or with changed bytes, is refused, not used).
+extractor, or with changed bytes, is refused, not used), and like it the cache reserves its
+disk blocks up front and is made by one process at a time (``storage.make_once``).
 """
 
 from __future__ import annotations
 
-import json
 import zlib
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,7 +22,17 @@ from tensordict import TensorDict
 from torch import Tensor
 from tqdm.auto import tqdm
 
-from mmlang.data.storage import DATA_DIR, DatasetError, open_split, write_json
+from mmlang.data.storage import (
+    DATA_DIR,
+    DatasetError,
+    allocate_arrays,
+    check_space,
+    make_once,
+    open_arrays,
+    open_split,
+    space_errors_explained,
+)
+from mmlang.files import read_json, write_json_atomic
 from mmlang.keys import CHECKSUM, DONE, LENGTH, MASK, PIXELS
 
 FEATURES_DIR = "features"
@@ -59,29 +69,41 @@ def _checksum(features: Tensor) -> int:
 def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_batch: int = 256,
                      device: str | torch.device | None = None, progress: bool = True) -> Path:
     """Make sure ``split_path`` has the extractor's features of every valid frame (padding
-    frames stay zero); resume an interrupted cache, keep a finished one."""
+    frames stay zero); resume an interrupted cache, keep a finished one, wait for (and reuse)
+    one that another process is computing."""
     directory = cache_directory(split_path, extractor)
-    info = _info(extractor)
-    if (directory / INFO_FILE).exists():
-        _check_info(directory, info)
-        cache = TensorDict.load_memmap(directory / DATA_DIR)
-        if bool(cache[DONE].all()):
-            return directory
     split = open_split(Path(split_path))
     n, t = split[MASK].shape
-    if not (directory / INFO_FILE).exists():
-        directory.mkdir(parents=True, exist_ok=True)
-        TensorDict({FEATURES: torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
-                    CHECKSUM: torch.zeros(n, dtype=torch.int64),
-                    DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]).memmap_like(directory / DATA_DIR)
-        write_json(directory / INFO_FILE, info)
-    cache = TensorDict.load_memmap(directory / DATA_DIR)
-    todo = [i for i in range(n) if not bool(cache[DONE][i])]
+    need = n * t * extractor.feature_size * CACHE_DTYPE.itemsize + n * (8 + 1)  # features, checksums, done flags
+
+    def finished() -> bool:
+        return (directory / INFO_FILE).exists() and bool(_open_cache(directory, extractor)[DONE].all())
+
+    def compute() -> None:
+        if not (directory / INFO_FILE).exists():
+            check_space(need, directory, f"feature cache {directory.name} of {Path(split_path).name}",
+                        "free space, or cache fewer or smaller features")
+            allocate_arrays(TensorDict({FEATURES: torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
+                                        CHECKSUM: torch.zeros(n, dtype=torch.int64),
+                                        DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]), directory / DATA_DIR)
+            write_json_atomic(directory / INFO_FILE, _info(extractor), sort_keys=True)
+        _fill(split, _open_cache(directory, extractor), extractor, frames_per_batch, device, progress,
+              f"features {Path(split_path).name}")
+
+    with space_errors_explained(directory, f"feature cache {directory.name}", need):
+        make_once(directory, finished, compute, "caching features into")
+    return directory
+
+
+def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, frames_per_batch: int,
+          device: str | torch.device | None, progress: bool, desc: str) -> None:
+    """Compute the features of the episodes not yet done in ``cache``, marking each done."""
+    todo = [i for i in range(cache.shape[0]) if not bool(cache[DONE][i])]
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     lengths = split[LENGTH]
     per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
-    with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=f"features {Path(split_path).name}",
-              unit="frame", disable=not progress, dynamic_ncols=True) as bar:
+    with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=desc, unit="frame", disable=not progress,
+              dynamic_ncols=True) as bar:
         for start in range(0, len(todo), per_batch):
             episodes = todo[start:start + per_batch]
             frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
@@ -91,14 +113,16 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
                 cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
                 cache[DONE][i] = True  # last: an episode counts once all of it is on disk
             bar.update(len(frames))
-    return directory
 
 
-def _check_info(directory: Path, info: Mapping[str, object]) -> None:
-    stored = json.loads((directory / INFO_FILE).read_text())
-    if stored != json.loads(json.dumps(info)):
-        raise DatasetError(f"feature cache {directory} was made by another extractor ({stored.get('fingerprint')}); "
+def _open_cache(directory: Path, extractor: FeatureExtractor) -> TensorDict:
+    """The cache's arrays, writable in place, once its record says ``extractor`` made it."""
+    fix = f"delete {directory} and rerun the same command (it computes the cache again)"
+    stored = read_json(directory / INFO_FILE, fix, required=("fingerprint",))
+    if stored != _info(extractor):
+        raise DatasetError(f"feature cache {directory} was made by another extractor ({stored['fingerprint']}); "
                            f"delete {directory} and rerun")
+    return open_arrays(directory / DATA_DIR, (FEATURES, CHECKSUM, DONE), "feature cache", fix)
 
 
 def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = True) -> Tensor:
@@ -108,8 +132,7 @@ def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = 
     rerun = "rerun the same command to finish it (prepare_data computes it)"
     if not (directory / INFO_FILE).exists():
         raise DatasetError(f"no feature cache at {directory}; {rerun}")
-    _check_info(directory, _info(extractor))
-    cache = TensorDict.load_memmap(directory / DATA_DIR)
+    cache = _open_cache(directory, extractor)
     if not bool(cache[DONE].all()):
         raise DatasetError(f"feature cache {directory} is incomplete; {rerun}")
     if verify:

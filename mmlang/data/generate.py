@@ -12,9 +12,8 @@ import functools
 import logging
 import multiprocessing as mp
 import os
-import uuid
-import shutil
 import time
+import uuid
 from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -35,11 +34,14 @@ from mmlang.data.storage import (
     DatasetError,
     SplitSpec,
     allocate,
+    check_space,
     episode_checksum,
     load_split,
+    make_once,
     open_split,
-    write_json,
+    space_errors_explained,
 )
+from mmlang.files import write_json_atomic
 from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import distractor_ids
 from mmlang.sim.vulkan import renderer
@@ -123,31 +125,29 @@ def worker_pool(workers: int) -> Iterator[Any]:
         yield pool
 
 
-def _check_disk(spec: SplitSpec, path: Path) -> None:
-    need = spec.bytes_estimate()
-    free = shutil.disk_usage(path.parent if path.parent.exists() else Path.cwd()).free
-    log.info("split %s: %d episodes, about %.2f GB on disk", spec.split, spec.n_episodes, need / 1e9)
-    if need > free * 0.95:
-        raise DatasetError(f"split {spec.split} needs about {need / 1e9:.1f} GB but only {free / 1e9:.1f} GB "
-                           f"are free under {path.parent}; free space, lower data.episodes or the image size")
-
-
 def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True, pool: Any = None) -> Path:
     """Make sure the split exists under ``root``: reuse it, resume it, or generate it, with
-    ``workers`` processes (or those of ``pool``, from ``worker_pool``)."""
+    ``workers`` processes (or those of ``pool``, from ``worker_pool``). Another process
+    generating the same split is waited for, and its split reused."""
     path = spec.directory(root)
-    if (path / META_FILE).exists():
-        load_split(spec, root, verify=False)  # refuses a mismatching or broken one
-        return path
+    with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate()):
+        make_once(path, (path / META_FILE).exists, lambda: _generate(spec, path, workers, progress, pool),
+                  "generating")
+    load_split(spec, root, verify=False)  # refuses a mismatching or broken one
+    return path
+
+
+def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: Any) -> None:
+    """Allocate the split (unless a run before did), render the episodes not yet done, finish."""
     if spec.renderer != renderer().identity:
         raise DatasetError(f"split {spec.split} asks for pixels rendered by {spec.renderer!r}, but this process "
                            f"renders with {renderer().describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
                            "or leave SplitSpec.renderer at its default")
-    path.parent.mkdir(parents=True, exist_ok=True)
     if not (path / SPEC_FILE).exists():
-        _check_disk(spec, path)
+        check_space(spec.bytes_estimate(), path, f"split {spec.split} ({spec.n_episodes} episodes)",
+                    "free space, lower data.episodes or the image size")
         allocate(spec, path)
-        write_json(path / SPEC_FILE, spec.identity())
+        write_json_atomic(path / SPEC_FILE, spec.identity(), sort_keys=True)
     plan = plan_split(spec.condition, spec.split, spec.n_episodes, spec.seed)
     done = open_split(path)[DONE].numpy()
     todo = [e for e in plan if not done[e.index]]
@@ -164,7 +164,6 @@ def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool
         for _ in results:
             bar.update()
     _finish(spec, path, plan, time.perf_counter() - start, workers)
-    return path
 
 
 def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, progress: bool = True) -> list[Path]:
@@ -201,5 +200,5 @@ def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float
         "workers_last_run": workers,
     }
     write_card(path, meta, td, plan)
-    write_json(path / META_FILE, meta)
+    write_json_atomic(path / META_FILE, meta, sort_keys=True)
 

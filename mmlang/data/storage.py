@@ -3,24 +3,36 @@
 A split's directory name is a hash of everything that decides its bytes (the interactions it
 draws from, sizes, seed, world, data format), so the same request is generated once and
 reused, and a changed request never silently picks up stale data. Episodes are written into
-preallocated slots and marked done one by one, which makes generation resumable.
+preallocated slots and marked done one by one, which makes generation resumable. The slots'
+disk blocks are reserved when they are made, so a disk that fills up fails there, with a
+message, and never later in a write into the memory map (which would die of SIGBUS). One
+process at a time makes a folder (``make_once``): another waits for it and reuses its work.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import errno
 import hashlib
 import json
+import logging
+import os
+import shutil
+import socket
 import zlib
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+from filelock import FileLock, Timeout
 from tensordict import TensorDict
 
 from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, plan_split
+from mmlang.files import SPACE_ERRORS, DiskFullError, human_bytes, read_json, write_atomic
 from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, SPLIT_KEYS, WORD
 from mmlang.sim.arm import N_ARM_JOINTS
 from mmlang.sim.vulkan import renderer
@@ -31,6 +43,8 @@ DATA_FORMAT = 5
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"
+
+log = logging.getLogger(__name__)
 
 
 class DatasetError(RuntimeError):
@@ -101,7 +115,88 @@ def allocate(spec: SplitSpec, path: Path) -> TensorDict:
         CHECKSUM: torch.zeros(n, dtype=torch.int64),
         DONE: torch.zeros(n, dtype=torch.bool),
     }, batch_size=[n])
-    return empty.memmap_like(path / DATA_DIR)
+    return allocate_arrays(empty, path / DATA_DIR)
+
+
+def allocate_arrays(empty: TensorDict, folder: Path) -> TensorDict:
+    """``empty.memmap_like(folder)`` on files whose blocks are reserved first: a memory-mapped
+    file grown sparse dies of SIGBUS when a later write finds the disk full, a reserved one
+    fails here with an OSError. Whatever ``folder`` held is removed: arrays are allocated
+    before the record that lets work start on them (``spec.json``, ``features.json``) is
+    written, so what is there without it was left by an allocation that was cut off."""
+    shutil.rmtree(folder, ignore_errors=True)
+    folder.mkdir(parents=True)
+    try:
+        for key, value in empty.items():  # tensordict maps each leaf from <key>.memmap, as it is
+            with open(folder / f"{key}.memmap", "wb") as file:
+                os.posix_fallocate(file.fileno(), 0, value.numel() * value.element_size())
+        return empty.memmap_like(folder)
+    except OSError:
+        shutil.rmtree(folder, ignore_errors=True)  # the space goes back now, and the message says what is free
+        raise
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest folder at or above ``path`` that exists: where its files will take space."""
+    path = path.absolute()
+    return next(p for p in (path, *path.parents) if p.exists())
+
+
+def check_space(need: int, target: Path, what: str, fix: str) -> None:
+    """Refuse, before any slow step, to start ``what`` (about ``need`` bytes in ``target``)
+    on a disk that cannot hold it."""
+    where = _existing_ancestor(target)
+    free = shutil.disk_usage(where).free
+    log.info("%s: about %s on disk, %s free under %s", what, human_bytes(need), human_bytes(free), where)
+    if need > free * 0.95:
+        raise DatasetError(f"{what} needs about {human_bytes(need)} but only {human_bytes(free)} are free under "
+                           f"{where}; {fix}")
+
+
+@contextlib.contextmanager
+def space_errors_explained(target: Path, what: str, need: int) -> Iterator[None]:
+    """Turn a write into ``target`` that fails for lack of space into a ``DiskFullError`` that
+    names the folder, the need and the free space, and says that a rerun resumes."""
+    try:
+        yield
+    except OSError as error:
+        if error.errno not in SPACE_ERRORS:
+            raise
+        free = shutil.disk_usage(_existing_ancestor(target)).free
+        limit = " (or raise the file-size limit, ulimit -f)" if error.errno == errno.EFBIG else ""
+        raise DiskFullError(error.errno, f"{what} ran out of space writing {target.absolute()} "
+                            f"({os.strerror(error.errno)}): it needs about {human_bytes(need)} and "
+                            f"{human_bytes(free)} are free there; free space on that disk{limit} and rerun the "
+                            "same command, it resumes where it stopped") from error
+
+
+def make_once(path: Path, finished: Callable[[], bool], make: Callable[[], None], doing: str) -> None:
+    """``make()`` the folder ``path`` unless ``finished()``, holding ``<path>.lock`` meanwhile:
+    a second process making the same folder waits (and logs for whom), then reuses what the
+    first made, or resumes it if the first was killed (the lock goes with its holder)."""
+    if finished():
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = FileLock(path.with_name(f"{path.name}.lock"))
+    holder = path.with_name(f"{path.name}.lock.holder")
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        try:
+            who = holder.read_text()
+        except FileNotFoundError:  # the holder is just starting, or finishing
+            who = "another process"
+        log.info("waiting for %s %s %s", who, doing, path)
+        lock.acquire()
+    try:
+        write_atomic(holder, f"pid {os.getpid()} on {socket.gethostname()}")
+        if finished():
+            log.info("reused %s, made by another process", path)
+        else:
+            make()
+    finally:
+        holder.unlink(missing_ok=True)
+        lock.release()
 
 
 def episode_checksum(td: TensorDict, index: int) -> int:
@@ -112,24 +207,23 @@ def episode_checksum(td: TensorDict, index: int) -> int:
     return crc
 
 
-def open_split(path: Path) -> TensorDict:
-    """The split's memory-mapped TensorDict, writable in place."""
+def open_arrays(folder: Path, keys: Iterable[str], what: str, fix: str) -> TensorDict:
+    """The memory-mapped arrays in ``folder``, writable in place; damaged or incomplete files
+    raise a ``DatasetError`` that names ``what`` and ``fix``."""
     try:
-        td = TensorDict.load_memmap(path / DATA_DIR)
-        missing = sorted(SPLIT_KEYS - set(td.keys()))
+        td = TensorDict.load_memmap(folder)
+        missing = sorted(set(keys) - set(td.keys()))
         if missing:
             raise KeyError(f"missing arrays {missing}")
         return td
     except Exception as error:  # noqa: BLE001  (any failure here means the files are damaged)
-        raise DatasetError(f"dataset at {path} cannot be read ({error}); delete the folder and "
-                           "generate it again (python tools/generate.py ...)") from error
+        raise DatasetError(f"{what} at {folder.parent} cannot be read ({error}); {fix}") from error
 
 
-def write_json(path: Path, payload: dict[str, Any]) -> None:
-    """Atomically write ``payload`` as JSON (a crash never leaves half a file)."""
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, sort_keys=True))
-    tmp.replace(path)
+def open_split(path: Path) -> TensorDict:
+    """The split's memory-mapped TensorDict, writable in place."""
+    return open_arrays(path / DATA_DIR, SPLIT_KEYS, "dataset", "delete the folder and generate it again "
+                       "(python tools/generate.py ...)")
 
 
 def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> TensorDict:
@@ -138,11 +232,12 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
     regenerate = f"delete {path} and rerun generation (python tools/generate.py or train.py)"
     if not (path / SPEC_FILE).exists():
         raise DatasetError(f"no dataset at {path}; generate it first (python tools/generate.py)")
-    if json.loads((path / SPEC_FILE).read_text()) != json.loads(json.dumps(spec.identity(), sort_keys=True)):
+    if read_json(path / SPEC_FILE, regenerate) != json.loads(json.dumps(spec.identity())):
         raise DatasetError(f"dataset at {path} was made from a different spec; {regenerate}")
     if not (path / META_FILE).exists():
         raise DatasetError(f"dataset at {path} is incomplete (generation was interrupted); rerun the same "
                            "generation command to resume it")
+    read_json(path / META_FILE, regenerate, required=("spec", "episodes"))
     td = open_split(path)
     if td.batch_size != torch.Size([spec.n_episodes]) or not bool(td[DONE].all()):
         raise DatasetError(f"dataset at {path} has missing episodes; {regenerate}")

@@ -67,6 +67,9 @@ class LanguageMetrics(Metric):
     """
 
     full_state_update = False
+    #: The scalars ``compute()`` always returns (``interaction_acc/...`` depend on the data).
+    SCALARS: tuple[str, ...] = ("frame_acc", "word_frame_acc", "sentence_acc", "n_sentences",
+                                *(f"slot_acc/{slot}" for slot in SLOTS))
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)

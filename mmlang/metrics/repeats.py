@@ -6,7 +6,6 @@ they write) are summarised together."""
 from __future__ import annotations
 
 import copy
-import json
 import math
 import statistics
 from collections.abc import Sequence
@@ -14,18 +13,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mmlang.files import read_json
 from mmlang.visualize import accuracy_bars
 
 #: Config keys (dotted; a key covers everything below it) that may differ between repeats:
 #: the seed, names and places, and settings that change how a run executes but not its numbers
 #: (loader and generation processes; generated data are byte-identical for any worker count).
 REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root", "grid",
-               "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify")
+               "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify",
+               "callbacks.best_checkpoint.save_last", "callbacks.last_checkpoint")
 #: Config keys added to ``conf/`` after runs were recorded, with the value the code then used
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None}
+#: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json
+#: with the old value is read as having the new one, which names the same code.
+RENAMED_VALUES: dict[str, dict[str, str]] = {"model._target_": {"mmlang.models.FusionLSTM": "mmlang.models.FusionNetwork"}}
 
 
 @dataclass(frozen=True)
@@ -60,15 +64,16 @@ def load_runs(paths: list[str | Path]) -> list[dict[str, Any]]:
         if not file.is_file():
             raise FileNotFoundError(f"{file} does not exist: pass run directories that hold a results.json "
                                     "(written when a run finishes its evaluation)")
-        runs.append(json.loads(file.read_text()))
+        runs.append(read_json(file, "it is not a finished run's results: delete it and rerun that run "
+                              "(or leave its folder out)", required=("metrics", "config")))
     return runs
 
 
-def _differences(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+def config_differences(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
     """``(dotted key, value in a, value in b)`` wherever two nested configs differ."""
     if isinstance(a, dict) and isinstance(b, dict):
         keys = sorted(set(a) | set(b))
-        return [d for k in keys for d in _differences(a.get(k), b.get(k), f"{prefix}{k}.")]
+        return [d for k in keys for d in config_differences(a.get(k), b.get(k), f"{prefix}{k}.")]
     return [] if a == b else [(prefix.rstrip("."), a, b)]
 
 
@@ -87,20 +92,26 @@ def differing_keys(reference: dict[str, Any], run: dict[str, Any], may_differ: S
             return True
         return own_path(a, reference) and own_path(b, run)
 
-    return [k for k, a, b in _differences(_with_added_keys(reference["config"]), _with_added_keys(run["config"]))
+    return [k for k, a, b in config_differences(_with_added_keys(reference["config"]), _with_added_keys(run["config"]))
             if not allowed(k, a, b)]
 
 
 def _with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
-    """``config`` with every ``ADDED_KEYS`` entry it lacks (where its parent exists)."""
+    """``config`` with every ``ADDED_KEYS`` entry it lacks (where its parent exists) and every
+    ``RENAMED_VALUES`` old value replaced by its new one."""
     config = copy.deepcopy(config)
-    for dotted, value in ADDED_KEYS.items():
+    for dotted in {*ADDED_KEYS, *RENAMED_VALUES}:
         *parents, leaf = dotted.split(".")
         node = config
         for key in parents:
             node = node.get(key) if isinstance(node, dict) else None
-        if isinstance(node, dict):
-            node.setdefault(leaf, value)
+        if not isinstance(node, dict):
+            continue
+        if dotted in ADDED_KEYS:
+            node.setdefault(leaf, ADDED_KEYS[dotted])
+        renamed = RENAMED_VALUES.get(dotted, {})
+        if isinstance(node.get(leaf), str) and node[leaf] in renamed:
+            node[leaf] = renamed[node[leaf]]
     return config
 
 

@@ -1,16 +1,22 @@
-"""The fusion network: modality encoders, recurrent cores, the slot curriculum, the LightningModule."""
+"""The networks: modality encoders, recurrent cores, the slot curriculum, and the architectures
+(LightningModules: the study's ``FusionNetwork``, ``SlotModularNetwork``, ...)."""
 
-from mmlang.models.cores import LSTMCore, RecurrentCore
+from mmlang.models.cores import GRUCore, LSTMCore, RecurrentCore, TransformerCore
 from mmlang.models.curriculum import MASK_NEURON_SLOTS, SlotCurriculum, all_slots, mask_words
-from mmlang.models.fusion import MODES, FusionLSTM
+from mmlang.models.fusion import MODES, FusionNetwork, LanguageLearner
+from mmlang.models.slots import SlotModularNetwork
 
 __all__ = [
     "MASK_NEURON_SLOTS",
     "MODES",
-    "FusionLSTM",
+    "FusionNetwork",
+    "GRUCore",
     "LSTMCore",
+    "LanguageLearner",
     "RecurrentCore",
+    "SlotModularNetwork",
     "SlotCurriculum",
+    "TransformerCore",
     "all_slots",
     "mask_words",
 ]

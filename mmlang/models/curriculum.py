@@ -40,7 +40,7 @@ class SlotCurriculum:
     """Draws one mask configuration per sentence: how many slots are active, then which.
 
     The number of active slots k is drawn with ``active_probs`` (for k = 1, 2, 3; the study's
-    15/45/40 % are in ``conf/model/fusion_lstm.yaml``, their one source); the k slots
+    15/45/40 % are in ``conf/model/fusion.yaml``, their one source); the k slots
     are uniform among the subsets of that size. A dedicated generator keeps the draws
     independent of other randomness (dropout, shuffling); it is seeded with ``seed``, or
     with ``torch.initial_seed()`` at the first draw (so ``lightning.seed_everything`` fixes it).

@@ -1,4 +1,7 @@
-"""The study's network as a LightningModule: encoders -> concatenation -> recurrent core -> words.
+"""The networks as LightningModules: what they share (``LanguageLearner``: encoders, curriculum,
+language modes, evaluation) and the study's fusion network (``FusionNetwork``: encoders ->
+concatenation -> recurrent core -> words). Other architectures live beside it in
+``mmlang/models/`` and subclass ``LanguageLearner``.
 
 Language modes (how the word input is fed, named in every metric key):
 
@@ -37,18 +40,22 @@ MODES: tuple[str, ...] = ("free_running", "teacher_forced", "no_language")
 Batch = TensorDictBase | Mapping[str, Tensor]
 
 
-class FusionLSTM(L.LightningModule):
-    """Encoders (any subset of modalities) concatenated into a recurrent core, a linear head to
-    the 21 words, cross-entropy over valid frames, the study's slot curriculum in training.
+class LanguageLearner(L.LightningModule):
+    """What every architecture shares: modality encoders, the study's slot curriculum in
+    training, cross-entropy over valid frames, the three language modes, evaluation and metrics.
 
-    Every hyperparameter comes from ``conf/model/fusion_lstm.yaml`` (no defaults here: the
+    A subclass decides how the encoded frames become word logits: ``readout(encoded, state)``
+    maps ``{encoder name: [B, t, features]}`` and the state after the previous frames to logits
+    ``[B, t, 21]`` and the new state, causally, so that free-running can call it frame by frame
+    (the contract of ``mmlang.models.cores``). It may add a training penalty (``penalty()``) and
+    expose what it chose to read (``readable_internals()``: attention weights, gates).
+
+    Every hyperparameter comes from the model's YAML in ``conf/model/`` (no defaults here: the
     YAML is their one source, and results.json records it whole).
 
     Args:
-        encoders: ``Encoder`` modules by name (a list is named "0", "1", ...); the core's input
-            size is the sum of their ``out_features``, in this order. ``None`` entries are
-            dropped, so a config removes a modality with ``encoders: {joints: null}``.
-        core: builds the core from ``in_features=`` (a ``RecurrentCore`` subclass or a partial).
+        encoders: ``Encoder`` modules by name (a list is named "0", "1", ...). ``None`` entries
+            are dropped, so a config removes a modality with ``encoders: {joints: null}``.
         curriculum: the training mask draws (the study's: 15/45/40 % for 1/2/3 slots).
         optimizer: builds the optimizer from the trainable parameters.
         scheduler: builds the LR scheduler from the optimizer (``None``: none); it is stepped
@@ -61,7 +68,6 @@ class FusionLSTM(L.LightningModule):
     def __init__(
         self,
         encoders: Mapping[str, Encoder] | Sequence[Encoder],
-        core: Callable[..., RecurrentCore],
         curriculum: SlotCurriculum,
         optimizer: Callable[[Iterable[nn.Parameter]], Optimizer],
         scheduler: Callable[[Optimizer], Any] | None,
@@ -71,18 +77,21 @@ class FusionLSTM(L.LightningModule):
         test_set_names: Sequence[str] | None,
     ) -> None:
         super().__init__()
-        self.save_hyperparameters(ignore=["encoders", "core", "curriculum", "optimizer", "scheduler"])
+        # Plain values only (components and partials are rebuilt from the config, and Lightning
+        # loads checkpoints with weights_only=True); every subclass's __init__ args would be collected.
+        self.save_hyperparameters({"monitor": monitor, "val_modes": list(val_modes), "test_modes": list(test_modes),
+                                   "test_set_names": None if test_set_names is None else list(test_set_names)})
         named = dict(encoders) if isinstance(encoders, Mapping) else {str(i): e for i, e in enumerate(encoders)}
         named = {name: e for name, e in named.items() if e is not None}  # ``joints: null`` removes one
         if not named:
-            raise ValueError("FusionLSTM needs at least one encoder")
+            raise ValueError(f"{type(self).__name__} needs at least one encoder")
         self.encoders = nn.ModuleDict(named)
-        self.in_features = sum(e.out_features for e in named.values())
-        self.core = core(in_features=self.in_features)
-        self.head = nn.Linear(self.core.out_features, len(VOCABULARY))
         self.curriculum = curriculum
         self.optimizer_factory, self.scheduler_factory, self.monitor = optimizer, scheduler, monitor
         self.val_modes, self.test_modes = _check_modes(val_modes), _check_modes(test_modes)
+        if monitor not in self.epoch_metrics():
+            raise ValueError(f"monitor={monitor!r} is not a metric this model logs each epoch (model.monitor); "
+                             f"choose one of {', '.join(self.epoch_metrics())}")
         self.test_set_names = list(test_set_names) if test_set_names is not None else None
         #: Encoders fed with the network's own words: stepped frame by frame when free-running.
         self.feedback_encoders = [n for n, e in named.items() if WORD_INPUT in e.in_keys]
@@ -92,6 +101,12 @@ class FusionLSTM(L.LightningModule):
         self.results: dict[str, dict[str, dict[str, Tensor]]] = {}
         self._metrics: dict[tuple[str, str], LanguageMetrics] = {}
         self._test_names: list[str] = []
+
+    def epoch_metrics(self) -> list[str]:
+        """Names of the metrics logged once per epoch: what ``monitor`` (the LR scheduler's and
+        the best checkpoint's) may name."""
+        train = [f"train/teacher_forced/{name}_epoch" for name in ("loss", "frame_acc")]
+        return [*train, *(f"val/{mode}/{name}" for mode in self.val_modes for name in ("loss", *LanguageMetrics.SCALARS))]
 
     @property
     def batch_keys(self) -> list[str]:
@@ -123,8 +138,7 @@ class FusionLSTM(L.LightningModule):
         else:
             raise ValueError(f"unknown language mode {mode!r}; valid: {', '.join(MODES)}")
         extra = {WORD_INPUT: word_input, SLOT_MASK: slot_mask.unsqueeze(1).expand(-1, frames, -1)}
-        x = torch.cat([self._encode(name, batch, extra) for name in self.encoders], dim=-1)
-        return self.head(self.core(x)[0])
+        return self.readout({name: self._encode(name, batch, extra) for name in self.encoders}, None)[0]
 
     def _free_running(self, batch: Batch, slot_mask: Tensor) -> Tensor:
         """Frame by frame, feeding back the previous frame's predicted word (n/a at t = 0)."""
@@ -134,14 +148,26 @@ class FusionLSTM(L.LightningModule):
         state, steps = None, []
         for t in range(frames):
             extra = {WORD_INPUT: word, SLOT_MASK: slot_mask.unsqueeze(1)}
-            x = torch.cat(
-                [static[n][:, t : t + 1] if n in static else self._encode(n, batch, extra, slice(t, t + 1)) for n in self.encoders],
-                dim=-1,
-            )
-            y, state = self.core(x, state)
-            steps.append(self.head(y))
-            word = steps[-1].argmax(dim=-1)
+            encoded = {n: static[n][:, t : t + 1] if n in static else self._encode(n, batch, extra, slice(t, t + 1))
+                       for n in self.encoders}
+            logits, state = self.readout(encoded, state)
+            steps.append(logits)
+            word = logits.argmax(dim=-1)
         return torch.cat(steps, dim=1)
+
+    def readout(self, encoded: Mapping[str, Tensor], state: Any) -> tuple[Tensor, Any]:
+        """Encoded frames ``{encoder: [B, t, features]}`` and the state after the frames before
+        them (``None`` at the start) -> word logits ``[B, t, 21]`` and the state after them."""
+        raise NotImplementedError
+
+    def penalty(self) -> Tensor | None:
+        """A term added to the training loss (a regularizer of the architecture's own), or None."""
+        return None
+
+    def readable_internals(self) -> dict[str, Tensor]:
+        """What the last forward pass chose to read, for analysis (attention weights over the
+        image, gates): tensors by name, ``[B, T, ...]``; empty when the model has none."""
+        return {name: e.last_attention for name, e in self.encoders.items() if getattr(e, "last_attention", None) is not None}
 
     def _encode(self, name: str, batch: Batch, extra: Mapping[str, Tensor], frames: slice = slice(None)) -> Tensor:
         """Run one encoder on its inputs: module-made ``extra`` keys, else batch entries at ``frames``."""
@@ -164,6 +190,10 @@ class FusionLSTM(L.LightningModule):
         loss = F.cross_entropy(logits[mask], target[mask])
         log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0])
         log("train/teacher_forced/loss", loss, prog_bar=True)
+        penalty = self.penalty()
+        if penalty is not None:
+            log("train/penalty", penalty)
+            loss = loss + penalty
         log("train/teacher_forced/frame_acc", frame_accuracy(logits.argmax(dim=-1), target, mask))
         return loss
 
@@ -183,7 +213,7 @@ class FusionLSTM(L.LightningModule):
         if names is None or len(names) != n_loaders:
             raise ValueError(
                 f"{n_loaders} test dataloaders need as many names: set DataModule.test_set_names "
-                f"or FusionLSTM(test_set_names=...) (got {names})"
+                f"or FusionNetwork(test_set_names=...) (got {names})"
             )
         self._test_names = list(names)
 
@@ -237,6 +267,28 @@ class FusionLSTM(L.LightningModule):
                 if value.ndim == 0 and (log_interactions or not name.startswith("interaction_acc/")):
                     self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False, prog_bar=name == "sentence_acc")
         self._metrics.clear()
+
+
+class FusionNetwork(LanguageLearner):
+    """The study's network: every encoder's output concatenated, one recurrent core (the
+    study's LSTM, or any of ``conf/model/core/``), a linear head to the 21 words.
+
+    Args:
+        core: builds the core from ``in_features=`` (a ``RecurrentCore`` subclass or a partial);
+            its input size is the sum of the encoders' ``out_features``, in their order.
+        **shared: the ``LanguageLearner`` arguments.
+    """
+
+    def __init__(self, encoders: Mapping[str, Encoder] | Sequence[Encoder], core: Callable[..., RecurrentCore],
+                 **shared: Any) -> None:
+        super().__init__(encoders, **shared)
+        self.in_features = sum(e.out_features for e in self.encoders.values())
+        self.core = core(in_features=self.in_features)
+        self.head = nn.Linear(self.core.out_features, len(VOCABULARY))
+
+    def readout(self, encoded: Mapping[str, Tensor], state: Any) -> tuple[Tensor, Any]:
+        y, state = self.core(torch.cat(list(encoded.values()), dim=-1), state)
+        return self.head(y), state
 
 
 def _check_modes(modes: Sequence[str]) -> tuple[str, ...]:

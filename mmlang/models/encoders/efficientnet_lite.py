@@ -23,7 +23,7 @@ import timm
 import torch
 from torch import Tensor, nn
 
-from mmlang.models.encoders.vision import WeightsUnavailableError
+from mmlang.models.encoders.images import WeightsUnavailableError
 
 LITE0_WEIGHTS_NAME = "efficientnet-lite0-57934424.pth"
 LITE0_MEAN = (0.5, 0.5, 0.5)

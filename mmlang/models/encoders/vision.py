@@ -1,5 +1,6 @@
-"""A small CNN trained end to end (the vision encoder needing no pretrained weights), and what
-every vision encoder shares. Frozen pretrained backbones are in ``frozen.py``."""
+"""A small CNN trained end to end: the vision encoder needing no pretrained weights. What every
+vision encoder shares is in ``images.py``; frozen pretrained backbones are in ``backbones.py``
+and their read-outs in ``frozen.py`` and ``attention.py``."""
 
 from __future__ import annotations
 
@@ -9,19 +10,7 @@ from torch.nn import functional as F
 
 from mmlang.keys import PIXELS
 from mmlang.models.encoders.base import Encoder
-
-IMAGENET_MEAN = (0.485, 0.456, 0.406)
-IMAGENET_STD = (0.229, 0.224, 0.225)
-
-
-class WeightsUnavailableError(RuntimeError):
-    """Pretrained weights were asked for but cannot be had; a random network is never used instead."""
-
-
-def frames_to_images(pixels: Tensor, mean: Tensor, std: Tensor) -> Tensor:
-    """``[..., H, W, 3]`` uint8 frames -> ``[N, 3, H, W]`` float images, normalised per channel."""
-    images = pixels.reshape(-1, *pixels.shape[-3:]).permute(0, 3, 1, 2).float().div_(255)
-    return (images - mean.view(1, 3, 1, 1)) / std.view(1, 3, 1, 1)
+from mmlang.models.encoders.images import IMAGENET_MEAN, IMAGENET_STD, frames_to_images
 
 
 def random_shift(images: Tensor, max_shift: int) -> Tensor:

@@ -1,0 +1,136 @@
+"""Every architecture in conf/model/ (and every core of conf/model/core/ in the study's network):
+it sees only what the study's network sees, free-running is teacher forcing on its own words,
+what it reads can be read out, and it trains and evaluates end to end through train.py."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+
+import pytest
+import torch
+from hydra.utils import instantiate
+from tensordict import TensorDict
+from torch import Tensor
+
+from helpers import CONF, compose_run, composed
+from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
+from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
+from mmlang.models import LanguageLearner, SlotModularNetwork
+from mmlang.training import run
+
+#: An architecture = a YAML of conf/model/ (its common part excluded), with overrides.
+ARCHITECTURES = {
+    **{p.stem: [f"model={p.stem}"] for p in sorted((CONF / "model").glob("*.yaml"))},
+    **{f"fusion_{p.stem}": [f"model/core={p.stem}"] for p in sorted((CONF / "model" / "core").glob("*.yaml"))},
+}
+#: What a model may read in a forward pass: pixels or their cached features, joints, and the
+#: teacher's words only when they are fed (teacher forcing); never the interaction label, the
+#: distractor, or anything else the simulator knows.
+PERCEPTION = {PIXELS, JOINTS, "vision_features", MASK}
+
+
+class GuardedBatch(Mapping[str, Tensor]):
+    """A batch that refuses (and records) every read of a key outside ``allowed``."""
+
+    def __init__(self, batch: TensorDict, allowed: set[str]) -> None:
+        self.batch, self.allowed = batch, allowed
+
+    def __getitem__(self, key: str) -> Tensor:
+        if key not in self.allowed:
+            raise AssertionError(f"the model read {key!r}, which it must not see")
+        return self.batch[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(k for k in self.batch.keys() if k in self.allowed)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def keys(self):  # noqa: ANN201  (a Mapping's view)
+        return [k for k in self.batch.keys() if k in self.allowed]
+
+
+def build(*overrides: str) -> LanguageLearner:
+    model = instantiate(composed(*overrides).model, _convert_="all")
+    assert isinstance(model, LanguageLearner)
+    return model.eval()
+
+
+def fabricated_batch(model: LanguageLearner, batch_size: int = 3, frames: int = 12) -> TensorDict:
+    """Random perception, real word timing: motion frames, then action/colour/object words."""
+    features = {key: torch.randn(batch_size, frames, extractor.feature_size)
+                for key, extractor in model.cached_features().items()}
+    sentence = [WORD_ID["pushed left"], WORD_ID["yellow"], WORD_ID["banana"]]
+    word = torch.full((batch_size, frames), NA)
+    word[:, -8:] = torch.tensor(sentence).repeat_interleave(torch.tensor([3, 2, 3]))
+    return TensorDict({
+        **features,
+        JOINTS: torch.randn(batch_size, frames, 6) * 30,
+        WORD: word, MASK: torch.ones(batch_size, frames, dtype=torch.bool),
+        INTERACTION: torch.tensor(sentence).expand(batch_size, 3).clone(),
+        DISTRACTOR: torch.tensor([WORD_ID["red"], WORD_ID["ring"]]).expand(batch_size, 2).clone(),
+        LENGTH: torch.full((batch_size,), frames),
+    }, batch_size=[batch_size])
+
+
+@pytest.mark.parametrize("name", ARCHITECTURES)
+def test_a_model_reads_only_what_the_study_network_sees(name: str) -> None:
+    model = build(*ARCHITECTURES[name])
+    batch = fabricated_batch(model)
+    for mode, allowed in (("free_running", PERCEPTION), ("no_language", PERCEPTION),
+                          ("teacher_forced", PERCEPTION | {WORD})):
+        model(GuardedBatch(batch, allowed), mode)
+    reads = {k for e in model.encoders.values() for k in e.in_keys}
+    assert reads <= PERCEPTION | {"word_input", "slot_mask"}, reads
+
+
+@pytest.mark.parametrize("name", ARCHITECTURES)
+def test_free_running_is_teacher_forcing_on_the_model_s_own_words(name: str) -> None:
+    """Stepped frame by frame with its own previous word, a model gives what the whole-sequence
+    pass gives when that word sequence is fed in: readout keeps the core contract."""
+    torch.manual_seed(0)
+    model = build(*ARCHITECTURES[name])
+    batch = fabricated_batch(model)
+    free = model(batch, "free_running")
+    own = batch.clone()
+    own[WORD] = free.argmax(dim=-1)
+    torch.testing.assert_close(model(own, "teacher_forced"), free, atol=1e-4, rtol=1e-4)
+
+
+def test_slot_network_says_a_word_only_through_its_slot() -> None:
+    """The output is a distribution (log-probabilities summing to 1) that factorizes as
+    p(slot speaking) x p(word | slot); a slot's gates, fixed by the named prior, are exactly 0/1
+    and readable; the learned ones carry the L0 penalty in training."""
+    model = build("model=slots_prior")
+    assert isinstance(model, SlotModularNetwork)
+    log_p = model(fabricated_batch(model), "free_running")
+    torch.testing.assert_close(log_p.logsumexp(dim=-1), torch.zeros(log_p.shape[:2]), atol=1e-5, rtol=0)
+    gates = model.readable_internals()["gates"]
+    expected = {"action": {"joints": 1.0, "vision": 0.0}, "colour": {"joints": 0.0, "vision": 1.0},
+                "object": {"joints": 0.0, "vision": 1.0}}
+    for k, slot in enumerate(SLOTS):
+        assert {n: float(gates[k, m]) for m, n in enumerate(model.gated)} == expected[slot]
+    assert model.penalty() is None  # nothing is learned
+    learned = build("model=slots").train()
+    assert learned.penalty() is not None and float(learned.penalty().detach()) > 0
+    batch = fabricated_batch(learned)
+    with torch.no_grad():  # a slot's words move with that slot's head only
+        before = learned.eval()(batch, "no_language")
+        learned.slot_heads[SLOTS.index("colour")].bias[0] += 5.0
+        after = learned(batch, "no_language")
+    slot_of = torch.tensor(SLOT_OF_WORD)
+    changed = (after - before).abs().amax(dim=(0, 1)) > 1e-6
+    assert changed[slot_of == SLOTS.index("colour")].all() and not changed[slot_of != SLOTS.index("colour")].any()
+
+
+@pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n != "fusion"])
+def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp_path: Path, data_dir: Path) -> None:
+    cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], "trainer.max_epochs=2")
+    metrics = run(cfg)
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["metrics"] == metrics
+    assert {"train_final", "val_final", "test_generalization_v1"} <= set(metrics)
+    assert 0 <= metrics["test_generalization_v1"]["free_running"]["sentence_acc"] <= 1
+    assert results["epochs_trained"] == 2
