@@ -13,6 +13,10 @@ defaults:
   - hydra: default
   # grid=small|study: the study's grid, resumable (conf/grid/, experiments/README.md)
   - grid: null
+  # comparison=small: architectures on the conditions where the LSTM fails (conf/comparison/)
+  - comparison: null
+  # arch=<name>: an architecture of the comparison (conf/arch/), e.g. arch=slots_prior
+  - arch: null
   - experiment: null
 
 # Names the run (output folder, wandb run); experiments set their own.

@@ -196,6 +196,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()},
             "seconds": {"data": generated - start, "training": trained - generated},
             "resumed_from": resumed,
+            "parameters": {"trainable": sum(p.numel() for p in model.parameters() if p.requires_grad),
+                           "total": sum(p.numel() for p in model.parameters())},
             "epochs_trained": trainer.current_epoch if cfg.train else None,
             "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
         }

@@ -78,7 +78,7 @@ class BarSeries:
 
 
 #: Bar colours of successive series.
-SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey")
+SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey", "orchid", "goldenrod", "firebrick", "teal")
 
 
 def accuracy_bars(path: str | Path, labels: Sequence[str], values: Sequence[float], texts: Sequence[str],

@@ -14,16 +14,19 @@ from hydra.utils import instantiate
 from tensordict import TensorDict
 from torch import Tensor
 
-from helpers import CONF, compose_run, composed
+from helpers import CONF, ROOT, compose_run, composed
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
+from mmlang.metrics.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.models import LanguageLearner, SlotModularNetwork
 from mmlang.training import run
 
-#: An architecture = a YAML of conf/model/ (its common part excluded), with overrides.
+#: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
+#: file in either is tested here without a change to this file); the cores' own contract is
+#: tests/test_cores.py.
 ARCHITECTURES = {
-    **{p.stem: [f"model={p.stem}"] for p in sorted((CONF / "model").glob("*.yaml"))},
-    **{f"fusion_{p.stem}": [f"model/core={p.stem}"] for p in sorted((CONF / "model" / "core").glob("*.yaml"))},
+    **{f"arch={p.stem}": [f"arch={p.stem}"] for p in sorted((CONF / "arch").glob("*.yaml"))},
+    **{f"model={p.stem}": [f"model={p.stem}"] for p in sorted((CONF / "model").glob("*.yaml"))},
 }
 #: What a model may read in a forward pass: pixels or their cached features, joints, and the
 #: teacher's words only when they are fed (teacher forcing); never the interaction label, the
@@ -103,7 +106,7 @@ def test_slot_network_says_a_word_only_through_its_slot() -> None:
     """The output is a distribution (log-probabilities summing to 1) that factorizes as
     p(slot speaking) x p(word | slot); a slot's gates, fixed by the named prior, are exactly 0/1
     and readable; the learned ones carry the L0 penalty in training."""
-    model = build("model=slots_prior")
+    model = build("arch=slots_prior")
     assert isinstance(model, SlotModularNetwork)
     log_p = model(fabricated_batch(model), "free_running")
     torch.testing.assert_close(log_p.logsumexp(dim=-1), torch.zeros(log_p.shape[:2]), atol=1e-5, rtol=0)
@@ -113,7 +116,7 @@ def test_slot_network_says_a_word_only_through_its_slot() -> None:
     for k, slot in enumerate(SLOTS):
         assert {n: float(gates[k, m]) for m, n in enumerate(model.gated)} == expected[slot]
     assert model.penalty() is None  # nothing is learned
-    learned = build("model=slots").train()
+    learned = build("arch=slots").train()
     assert learned.penalty() is not None and float(learned.penalty().detach()) > 0
     batch = fabricated_batch(learned)
     with torch.no_grad():  # a slot's words move with that slot's head only
@@ -125,7 +128,7 @@ def test_slot_network_says_a_word_only_through_its_slot() -> None:
     assert changed[slot_of == SLOTS.index("colour")].all() and not changed[slot_of != SLOTS.index("colour")].any()
 
 
-@pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n != "fusion"])
+@pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n.startswith("arch=") and n != "arch=lstm"])
 def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp_path: Path, data_dir: Path) -> None:
     cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], "trainer.max_epochs=2")
     metrics = run(cfg)
@@ -134,3 +137,47 @@ def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp
     assert {"train_final", "val_final", "test_generalization_v1"} <= set(metrics)
     assert 0 <= metrics["test_generalization_v1"]["free_running"]["sentence_acc"] <= 1
     assert results["epochs_trained"] == 2
+
+
+def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -> None:
+    """comparison=small sweeps every architecture of conf/arch/ but the baseline (whose runs are
+    the grid's) over its six conditions and three seeds; each run has its own folder and
+    committed copy, so the comparison resumes and skips like the grid."""
+    cfg = composed("comparison=small", "arch=slots_prior", "experiment=grid/v1_c1_o4_a4", "seed=1", hydra=True)
+    assert cfg.grid.run == "slots_prior/v1_c1_o4_a4/seed_1"
+    assert cfg.grid.results_dir == str(ROOT / "experiments" / "architectures" / "results" / "small")
+    params = cfg.hydra.sweeper.params
+    swept = {a.strip() for a in params.arch.split(",")}
+    assert swept == {p.stem for p in (CONF / "arch").glob("*.yaml")} - {"lstm"}
+    assert {e.strip().removeprefix("grid/") for e in params.experiment.split(",")} == set(CONDITIONS)
+    assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
+
+
+def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> None:
+    """From real results.json files: the grid's LSTM runs, and the same runs relabelled as
+    another architecture with generalization raised by 30 points in one condition (Welch:
+    significant there, not where nothing changed); a seed given twice is refused."""
+    grid = ROOT / "experiments" / "results" / "small"
+    for condition in ("v1_c1_o4_a4", "v2_c6_o4_a4"):
+        for seed_dir in sorted((grid / condition).glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run["config"]["arch"] = {"name": "better"}
+            if condition == "v1_c1_o4_a4":
+                run["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] += 0.3 + 0.01 * run["config"]["seed"]
+            out = tmp_path / "better" / condition / seed_dir.name / "results.json"
+            out.parent.mkdir(parents=True)
+            out.write_text(json.dumps(run))
+    table = build_architecture_table([tmp_path], [grid])
+    assert table.architectures[0] == "lstm" and "better" in table.architectures
+    diff, p = table.welch("better", "v1_c1_o4_a4")
+    assert diff == pytest.approx(0.31, abs=0.01) and p < 0.05
+    assert table.welch("better", "v2_c6_o4_a4") == (0.0, 1.0)
+    assert table.welch("better", "v1_c6_o4_a4") is None  # no runs of it
+    text = table.markdown()
+    assert "p=0.00 *" in text and "missing" in text
+    assert all(p.is_file() for p in table.write(tmp_path / "table"))
+    duplicate = tmp_path / "better" / "v2_c6_o4_a4" / "seed_9" / "results.json"
+    duplicate.parent.mkdir()
+    duplicate.write_text((tmp_path / "better" / "v2_c6_o4_a4" / "seed_0" / "results.json").read_text())
+    with pytest.raises(ValueError, match="both seed 0"):
+        build_architecture_table([tmp_path], [grid])

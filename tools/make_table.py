@@ -7,12 +7,19 @@ Reads every results.json under the given folders, prints the Markdown table and 
 study_table.{md,csv,tex}, generalization_joints.png (with vs without joints) and
 generalization_interactions.png (per held-out interaction) into --out. Runs of different
 grids (scale, model, schedule) or the same seed twice are refused.
+
+The architecture comparison (rows architectures, columns its six conditions, Welch tests
+against the study's LSTM, whose runs are the grid's):
+
+    python tools/make_table.py experiments/results/small \
+        --architectures experiments/architectures/results/small --out experiments/architectures/tables/small
 """
 
 from __future__ import annotations
 
 import argparse
 
+from mmlang.metrics.architecture_table import build_architecture_table
 from mmlang.metrics.study_table import build_table
 
 
@@ -21,7 +28,15 @@ def main() -> None:
     parser.add_argument("runs", nargs="+", help="folders holding the runs' results.json (searched recursively), or files")
     parser.add_argument("--metric", default="sentence_acc", help="metric key, e.g. sentence_acc, slot_acc/object")
     parser.add_argument("--out", default="outputs/study_table", help="folder for the tables and figures")
+    parser.add_argument("--architectures", nargs="+", metavar="FOLDER",
+                        help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
     args = parser.parse_args()
+    if args.architectures:
+        comparison = build_architecture_table(args.architectures, args.runs)
+        written = comparison.write(args.out)
+        print(comparison.markdown())
+        print(f"{len(comparison.cells)} cells -> " + ", ".join(map(str, written)))
+        return
     table = build_table(args.runs, args.metric)
     written = table.write(args.out)
     print(table.markdown())

@@ -21,7 +21,7 @@ from mmlang.visualize import accuracy_bars
 #: (loader and generation processes; generated data are byte-identical for any worker count).
 REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root", "grid",
                "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify",
-               "callbacks.best_checkpoint.save_last", "callbacks.last_checkpoint")
+               "callbacks.best_checkpoint.save_last", "callbacks.last_checkpoint", "arch")
 #: Config keys added to ``conf/`` after runs were recorded, with the value the code then used
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
@@ -92,11 +92,11 @@ def differing_keys(reference: dict[str, Any], run: dict[str, Any], may_differ: S
             return True
         return own_path(a, reference) and own_path(b, run)
 
-    return [k for k, a, b in config_differences(_with_added_keys(reference["config"]), _with_added_keys(run["config"]))
+    return [k for k, a, b in config_differences(normalized_config(reference["config"]), normalized_config(run["config"]))
             if not allowed(k, a, b)]
 
 
-def _with_added_keys(config: dict[str, Any]) -> dict[str, Any]:
+def normalized_config(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` with every ``ADDED_KEYS`` entry it lacks (where its parent exists) and every
     ``RENAMED_VALUES`` old value replaced by its new one."""
     config = copy.deepcopy(config)

@@ -38,15 +38,16 @@ class SpatialAttentionEncoder(FrozenFeaturesEncoder):
     ``d_attention`` and given a learned embedding of its cell; the query is an MLP (``d_attention``
     wide) on the ``query_from`` sources: ``joints`` (scaled as ``JointEncoder`` scales them) and
     ``language`` (``LanguageEncoder``'s previous word and mask neurons, which makes this a
-    feedback encoder that free-running steps frame by frame). ``heads`` heads each attend over
-    the cells with a softmax of query . token / sqrt(d_attention / heads), and read the
-    attended tokens; their concatenation (with ``use_global``, plus the projected ``avg``/``max``
-    segments, which mix all objects) goes through Linear to ``out_features`` and dropout.
+    feedback encoder that free-running steps frame by frame). Each of ``heads`` heads takes its
+    own d_attention / heads dimensions of the query and the tokens (keys and values alike),
+    weighs the cells by a softmax of query . token / sqrt(d_attention / heads) and reads their
+    weighted sum; the heads' reads (with ``use_global``, plus the projected ``avg``/``max``
+    segments, which mix all objects) go through Linear to ``out_features`` and dropout.
 
     ``last_attention`` holds the last forward pass's weights, detached, ``[..., heads, cells]``
-    (``[B, T, heads, rows * cols]`` for a batch), summing to 1 over the cells; cell
-    ``k = row * cols + col`` covers the frame region ``backbone.cell_boxes()[k]`` (``(top,
-    bottom, left, right)`` fractions of the frame: the crop divided by the grid), and
+    (``[B, T, heads, rows * cols]`` for a batch), summing to 1 over the cells. Cell
+    ``k = row * cols + col`` covers the frame region ``backbone.cell_boxes()[k]`` (top, bottom,
+    left, right as fractions of the frame: the crop divided by the grid), and
     ``last_attention.unflatten(-1, backbone.grid)`` lays the weights out as the image's cells.
     A feedback encoder is called one frame at a time in free-running, so there it holds the
     last frame's weights only; a teacher-forced or no-language pass gives every frame's.

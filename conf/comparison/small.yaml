@@ -1,0 +1,34 @@
+# @package _global_
+# Architectures compared on the conditions where the study's LSTM fails, at the small grid's
+# scale and data (experiments/architectures/README.md). Resumable like the grid:
+#   python train.py -m comparison=small
+#   python train.py -m comparison=small arch=slots_prior 'experiment=grid/v1_c1_o4_a4' seed=0
+# Each run writes outputs/architectures/small/<arch>/<experiment>/seed_<k>/ and copies its
+# results.json to experiments/architectures/results/small/<arch>/<experiment>/seed_<k>/. The
+# baseline (arch=lstm) is the grid's own runs of these conditions, the same config.
+defaults:
+  - /grid/small
+  - _self_
+
+grid:
+  run: ${arch.name}/${experiment_name}/seed_${seed}
+  results_dir: ${paths.root_dir}/experiments/architectures/results/${grid.scale}
+
+hydra:
+  run:
+    dir: ${paths.root_dir}/outputs/architectures/${grid.scale}/${grid.run}
+  sweep:
+    dir: ${paths.root_dir}/outputs/architectures/${grid.scale}
+    subdir: ${grid.run}
+  sweeper:
+    # Architecture-major, then condition, then seed: an architecture's runs finish together.
+    params:
+      arch: slots_prior,slots,spatial_attention,gru,transformer
+      experiment: >-
+        grid/v1_c1_o4_a4,
+        grid/v2_c6_o4_a4,
+        grid/v1_c1_o9_notx_a4,
+        grid/v1_c6_o4_a4,
+        grid/v1_c1_o9_x_a4,
+        grid/v2_c1_o9_notx_a4
+      seed: 0,1,2

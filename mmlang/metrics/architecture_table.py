@@ -1,0 +1,199 @@
+"""The architecture comparison's table, rebuilt from the runs' results.json: rows architectures,
+columns the comparison's conditions, cells generalization (mean ± std over seeds) with val and
+constant beside; each architecture's parameter count and training time; a Welch test of every
+cell against the study's LSTM; figures of generalization and of its per-slot accuracy.
+
+The statistical rule: a difference to the LSTM is called real when Welch's two-sided t-test
+over the seeds' generalization accuracies gives p < 0.05 (with three seeds a side this needs a
+large, consistent difference; a cell with fewer than two seeds on either side is not tested).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from scipy import stats
+
+from mmlang.language import SLOTS
+from mmlang.metrics.repeats import Spread, differing_keys, load_runs, normalized_config
+from mmlang.metrics.study_table import CONDITION_KEYS, GENERALIZATION, MODE, condition_label, result_files, visibility
+from mmlang.visualize import BarSeries, grouped_accuracy_bars
+
+#: The study's network: the baseline every architecture is tested against.
+BASELINE = "lstm"
+#: The comparison's conditions, in the table's column order (conf/comparison/small.yaml).
+CONDITIONS = ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4", "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
+SIGNIFICANCE = 0.05
+#: Besides the condition and places, runs of one architecture may differ in the architecture's label.
+ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
+TABLE_FILE, CSV_FILE = "architecture_table.md", "architecture_table.csv"
+FIGURE_FILE, SLOTS_FIGURE_FILE = "architecture_generalization.png", "architecture_slots.png"
+
+
+def architecture_of(run: dict[str, Any]) -> str:
+    """A run's architecture label (``arch.name``; the grid's runs are the study's LSTM)."""
+    return (run["config"].get("arch") or {}).get("name", BASELINE)
+
+
+@dataclass(frozen=True)
+class ArchCell:
+    """One (architecture, condition): spreads over seeds and the seeds' generalization values."""
+
+    seeds: tuple[int, ...]
+    generalization: Spread
+    values: tuple[float, ...]
+    val: Spread
+    constant: Spread
+    slots: dict[str, Spread]
+    n_test: int
+
+
+@dataclass(frozen=True)
+class ArchitectureTable:
+    cells: dict[tuple[str, str], ArchCell]
+    parameters: dict[str, int | None]
+    train_minutes: dict[str, Spread]
+
+    @property
+    def architectures(self) -> list[str]:
+        """The baseline first, then the others alphabetically."""
+        return sorted({a for a, _ in self.cells}, key=lambda a: (a != BASELINE, a))
+
+    def welch(self, arch: str, condition: str) -> tuple[float, float] | None:
+        """(difference of means, two-sided p) against the baseline, or None when not testable."""
+        a, b = self.cells.get((arch, condition)), self.cells.get((BASELINE, condition))
+        if arch == BASELINE or a is None or b is None or min(len(a.values), len(b.values)) < 2:
+            return None
+        if a.values == b.values:
+            return 0.0, 1.0
+        result = stats.ttest_ind(a.values, b.values, equal_var=False)
+        p = float(result.pvalue)
+        return a.generalization.mean - b.generalization.mean, 1.0 if math.isnan(p) else p
+
+    def _cell_text(self, arch: str, condition: str) -> str:
+        cell = self.cells.get((arch, condition))
+        if cell is None:
+            return "missing"
+        text = (f"**{cell.generalization.percent()}** (n={len(cell.seeds)}) · val {cell.val.percent()}"
+                f" · const {cell.constant.percent()}")
+        test = self.welch(arch, condition)
+        if test is not None:
+            diff, p = test
+            text += f" · Δ {100 * diff:+.1f}, p={p:.2f}{' *' if p < SIGNIFICANCE else ''}"
+        return text
+
+    def markdown(self) -> str:
+        header = ["architecture", "parameters", "train min/run", *(condition_label(c) for c in CONDITIONS)]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for arch in self.architectures:
+            params = self.parameters.get(arch)
+            minutes = self.train_minutes.get(arch)
+            row = [arch, f"{params:,}" if params else "n/a", f"{minutes.mean:.1f}" if minutes else "n/a",
+                   *(self._cell_text(arch, c) for c in CONDITIONS)]
+            lines.append("| " + " | ".join(row) + " |")
+        sizes = sorted({c.n_test for c in self.cells.values()})
+        lines += ["", f"Cells: generalization sentence accuracy, free-running, mean ± std over seeds (n), "
+                      f"{'/'.join(map(str, sizes))} episodes per test set; val and constant beside. Δ: difference to "
+                      f"the LSTM's mean in points, p: Welch's two-sided t-test over seeds; * p < {SIGNIFICANCE}."]
+        return "\n".join(lines) + "\n"
+
+    def csv(self) -> str:
+        rows = ["architecture,condition,seeds,generalization_mean,generalization_std,val_mean,constant_mean,"
+                + ",".join(f"slot_{s}_mean" for s in SLOTS) + ",welch_p"]
+        for (arch, condition), cell in sorted(self.cells.items()):
+            test = self.welch(arch, condition)
+            rows.append(",".join(map(str, [arch, condition, len(cell.seeds), cell.generalization.mean,
+                                           cell.generalization.std, cell.val.mean, cell.constant.mean,
+                                           *(cell.slots[s].mean if s in cell.slots else "" for s in SLOTS),
+                                           "" if test is None else test[1]])))
+        return "\n".join(rows) + "\n"
+
+    def plot(self, path: str | Path) -> Path:
+        labels = [condition_label(c) for c in CONDITIONS]
+        series = {}
+        for arch in self.architectures:
+            cells = [self.cells.get((arch, c)) for c in CONDITIONS]
+            series[arch] = BarSeries([c.generalization.mean if c else math.nan for c in cells],
+                                     [c.generalization.percent() if c else "missing" for c in cells],
+                                     [0.0 if c is None or math.isnan(c.generalization.std) else c.generalization.std
+                                      for c in cells])
+        return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
+
+    def plot_slots(self, path: str | Path) -> Path:
+        """Per-slot accuracy on the generalization set: which word each architecture still gets wrong."""
+        labels = [f"{condition_label(c)}\n{slot}" for c in CONDITIONS for slot in SLOTS]
+        series = {}
+        for arch in self.architectures:
+            spreads = [(self.cells[(arch, c)].slots.get(s) if (arch, c) in self.cells else None)
+                       for c in CONDITIONS for s in SLOTS]
+            series[arch] = BarSeries([s.mean if s else math.nan for s in spreads],
+                                     [f"{100 * s.mean:.0f}" if s else "" for s in spreads])
+        return grouped_accuracy_bars(path, labels, series, "generalization slot accuracy (mean)")
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / TABLE_FILE).write_text(self.markdown())
+        (out / CSV_FILE).write_text(self.csv())
+        return [out / TABLE_FILE, out / CSV_FILE, self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE)]
+
+
+def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterable[str | Path] = ()) -> ArchitectureTable:
+    """The table of every run under ``comparison`` (architectures' runs) and the baseline's runs
+    of the comparison's conditions under ``baseline`` (the grid's results). Runs of one
+    architecture must differ only in condition, seed and places; a seed given twice is refused."""
+    files = result_files(comparison) + (result_files(baseline) if baseline else [])
+    runs = load_runs(files)
+    groups: dict[str, list[tuple[Path, dict[str, Any]]]] = {}
+    for file, run in zip(files, runs):
+        if run["config"]["data"]["condition"]["name"] in CONDITIONS and run["config"]["model"]["encoders"].get("joints"):
+            groups.setdefault(architecture_of(run), []).append((file, run))
+    cells, parameters, minutes = {}, {}, {}
+    for arch, members in groups.items():
+        first_file, first = members[0]
+        for file, run in members[1:]:
+            differ = differing_keys(first, run, ARCHITECTURE_KEYS)
+            if differ:
+                raise ValueError(f"{file} and {first_file} are both {arch!r} runs but their configs differ in "
+                                 f"{differ[:5]}; an architecture's runs may differ only in condition and seed")
+        parameters[arch] = first["parameters"]["trainable"] if "parameters" in first else trainable_parameters(first)
+        minutes[arch] = Spread.of([r["seconds"]["training"] / 60 for _, r in members])
+        for condition in CONDITIONS:
+            of_condition = [(f, r) for f, r in members if r["config"]["data"]["condition"]["name"] == condition]
+            if of_condition:
+                cells[(arch, condition)] = _arch_cell(arch, condition, of_condition)
+    return ArchitectureTable(cells, parameters, minutes)
+
+
+def trainable_parameters(run: dict[str, Any]) -> int:
+    """The trainable parameter count of a run's model, rebuilt from its config (for runs whose
+    results.json predates the count)."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    model = instantiate(OmegaConf.create(normalized_config(run["config"])["model"]), _convert_="all")
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
+def _arch_cell(arch: str, condition: str, members: Sequence[tuple[Path, dict[str, Any]]]) -> ArchCell:
+    seen: dict[int, Path] = {}
+    for file, run in members:
+        seed = run["config"]["seed"]
+        if seed in seen:
+            raise ValueError(f"{file} and {seen[seed]} are both seed {seed} of {arch} on {condition}: pass each run once")
+        seen[seed] = file
+    v = visibility(condition)
+    metrics = [run["metrics"] for _, run in members]
+
+    def spread(set_name: str, key: str = "sentence_acc") -> Spread:
+        return Spread.of([m[set_name][MODE][key] for m in metrics])
+
+    generalization = GENERALIZATION.format(v=v)
+    values = tuple(m[generalization][MODE]["sentence_acc"] for m in metrics)
+    return ArchCell(tuple(sorted(seen)), Spread.of(values), values, spread("val_final"),
+                    spread(f"test_constant_{v}"), {s: spread(generalization, f"slot_acc/{s}") for s in SLOTS},
+                    int(metrics[0][generalization][MODE]["n_sentences"]))
