@@ -181,3 +181,21 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
     duplicate.write_text((tmp_path / "better" / "v2_c6_o4_a4" / "seed_0" / "results.json").read_text())
     with pytest.raises(ValueError, match="both seed 0"):
         build_architecture_table([tmp_path], [grid])
+
+
+def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:
+    """The decoder's three words lie on each episode's last 3-2-3 frames, n/a before; what lies
+    after an episode's end (padding) changes nothing; teacher forcing feeds the teacher's words."""
+    model = build("arch=encoder_decoder")
+    batch = fabricated_batch(model, frames=14)
+    batch[MASK][0, -2:] = False  # episode 0 ends two frames early
+    logits = model(batch, "free_running")
+    words = model.decode(model.summarize(batch), None).argmax(dim=-1)
+    said = logits.argmax(dim=-1)
+    assert (said[1, :-8] == NA).all() and said[1, -8:].tolist() == words[1].repeat_interleave(torch.tensor([3, 2, 3])).tolist()
+    assert said[0, -10:-2].tolist() == words[0].repeat_interleave(torch.tensor([3, 2, 3])).tolist()
+    padded = batch.clone()
+    padded["vision_features"][0, -2:] += 100
+    torch.testing.assert_close(model(padded, "free_running")[0, :-2], logits[0, :-2])
+    teacher = model.decode(model.summarize(batch), batch[INTERACTION])
+    torch.testing.assert_close(model(batch, "teacher_forced")[1, -8:], teacher[1].repeat_interleave(torch.tensor([3, 2, 3]), dim=0))

@@ -3,12 +3,14 @@
 
 from mmlang.models.cores import GRUCore, LSTMCore, RecurrentCore, TransformerCore
 from mmlang.models.curriculum import MASK_NEURON_SLOTS, SlotCurriculum, all_slots, mask_words
+from mmlang.models.encoder_decoder import EncoderDecoderNetwork
 from mmlang.models.fusion import MODES, FusionNetwork, LanguageLearner
 from mmlang.models.slots import SlotModularNetwork
 
 __all__ = [
     "MASK_NEURON_SLOTS",
     "MODES",
+    "EncoderDecoderNetwork",
     "FusionNetwork",
     "GRUCore",
     "LSTMCore",
