@@ -199,3 +199,18 @@ def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:
     torch.testing.assert_close(model(padded, "free_running")[0, :-2], logits[0, :-2])
     teacher = model.decode(model.summarize(batch), batch[INTERACTION])
     torch.testing.assert_close(model(batch, "teacher_forced")[1, -8:], teacher[1].repeat_interleave(torch.tensor([3, 2, 3]), dim=0))
+
+
+@pytest.mark.parametrize("name, internal, shape", [("arch=spatial_attention", "vision", (3, 12, 2, 12)),
+                                                   ("arch=slots", "gates", (3, 2)),
+                                                   ("arch=gru", None, None)])
+def test_what_a_model_chose_to_read_can_be_read_out(name: str, internal: str | None, shape: tuple | None) -> None:
+    """Attention over the image's cells (per frame) and slot gates are exposed for analysis; a
+    model with neither exposes nothing, rather than an empty placeholder."""
+    model = build(name)
+    model(fabricated_batch(model), "no_language")
+    internals = model.readable_internals()
+    if internal is None:
+        assert internals == {}
+    else:
+        assert set(internals) == {internal} and tuple(internals[internal].shape) == shape
