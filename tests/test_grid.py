@@ -16,8 +16,9 @@ import pytest
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from helpers import CONF, compose_run, composed, run_cli
-from mmlang.grid import finish_wandb
+from helpers import CONF, ROOT, compose_run, composed, run_cli
+from mmlang.files import BrokenFileError
+from mmlang.grid import GridRun, finish_wandb
 from mmlang.metrics.repeats import differing_keys
 from mmlang.metrics.study_table import MISSING, STUDY_CONDITIONS, build_table
 from mmlang.training import resolved_config
@@ -55,7 +56,7 @@ def test_every_grid_experiment_is_the_default_experiment_on_its_condition(experi
     experiment, so the grid runs whatever the default experiment is."""
     grid = composed(f"experiment=grid/{experiment}", "grid=small", hydra=True)
     assert grid.experiment_name == experiment
-    assert grid.hydra.sweep.dir == "outputs/grid/small" and grid.hydra.sweep.subdir == f"{experiment}/seed_0"
+    assert grid.hydra.sweep.dir == str(ROOT / "outputs/grid/small") and grid.hydra.sweep.subdir == f"{experiment}/seed_0"
     ours, default = unresolved(grid, "grid", "experiment_name"), copy.deepcopy(default_experiment)
     assert ours["data"].pop("condition")["name"] == experiment.removeprefix("nojoints_")
     default["data"].pop("condition")
@@ -71,7 +72,7 @@ def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str)
     plain = composed("experiment=study", f"data={condition}", "seed=2",
                      *(["model.encoders.joints=null"] if condition != experiment else []), hydra=True)
     assert unresolved(study, "grid", "experiment_name") == unresolved(plain, "experiment_name")
-    assert study.experiment_name == experiment and study.grid.results_dir == "experiments/results/study"
+    assert study.experiment_name == experiment and study.grid.results_dir == str(ROOT / "experiments/results/study")
     assert dict(study.data.episodes) == {"train": 5000, "val": 2500, "test": 2000}
     assert dict(study.data.image) == {"width": 398, "height": 224}
     assert study.hydra.runtime.choices["model/encoders/vision"] == "vgg16"
@@ -201,13 +202,15 @@ EXPERIMENTS = ("v1_c6_o4_a4", "nojoints_v1_c6_o4_a4")
 
 
 def train_cli(*args: str) -> None:
-    run_cli("train.py", *args)
+    """train.py with the working directory as its project root (paths.root_dir: where relative
+    paths are anchored), so a sweep writes into the test's folder, never into the repository."""
+    run_cli("train.py", *args, f"paths.root_dir={Path.cwd()}")
 
 
 @pytest.fixture
 def in_clone(tmp_path: Path, data_dir: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """A working directory standing in for a clone (outputs/, experiments/results/ land in
-    it); datasets come from the session's cache."""
+    """A folder standing in for a clone (its project root: outputs/, experiments/results/ land in
+    it, see ``SWEEP``), run from inside it; datasets come from the session's cache."""
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MMLANG_DATA_DIR", str(data_dir))
     monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
@@ -273,3 +276,20 @@ def test_each_run_has_its_own_wandb_run_and_an_interrupted_one_resumes(in_clone:
     assert [p.name for p in (runs["v1_c6_o4_a4"] / "csv").iterdir()] == ["version_0"]  # no second training
     assert "resumes from" in (runs["nojoints_v1_c6_o4_a4"] / "train.log").read_text()
     assert copies["nojoints_v1_c6_o4_a4"].is_file()
+
+
+@pytest.mark.parametrize("damage", ["truncated", "no metrics"])
+def test_a_broken_results_json_is_named_with_what_to_do(damage: str, tmp_path: Path) -> None:
+    """A results.json cut off by a crash (or not a run's results) stops the table tool and the
+    grid's skip with the file's name and the fix, not a bare JSONDecodeError or KeyError."""
+    source = CONF.parent / "experiments" / "results" / "small" / "v1_c6_o4_a4" / "seed_0" / "results.json"
+    results = tmp_path / "results" / "v1_c6_o4_a4" / "seed_0" / "results.json"
+    results.parent.mkdir(parents=True)
+    text = source.read_text()
+    results.write_text(text[: len(text) // 2] if damage == "truncated" else json.dumps({"config": {}}))
+    with pytest.raises(BrokenFileError, match=f"{results}.*delete it"):
+        build_table([tmp_path / "results"])
+    cfg = compose_run(tmp_path / "out", tmp_path / "data", "grid=small", "experiment=grid/v1_c6_o4_a4",
+                      f"grid.results_dir={tmp_path / 'results'}")
+    with pytest.raises(BrokenFileError, match=f"{results}.*delete it and rerun the grid"):
+        GridRun.of(cfg).finished(cfg)
