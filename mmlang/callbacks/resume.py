@@ -3,9 +3,11 @@ numbers as one that was never interrupted: the random number generators' states.
 
 Lightning restores weights, optimizer, scheduler, loop counters and callback states, but not
 the generators that shuffle the training episodes (``RandomSampler`` draws from torch's global
-generator each epoch) and drive dropout. This callback stores them whenever a checkpoint is
-written (after an epoch's validation) and puts them back just before the next training epoch
-starts, which is where the uninterrupted run stood when it wrote the same checkpoint.
+generator when an epoch's loader is iterated) and drive dropout. This callback stores them
+whenever a checkpoint is written (after an epoch's validation) and puts them back as soon as the
+checkpoint is loaded. Nothing draws from them between those points and the next epoch's first
+batch, in the uninterrupted run or in the resumed one (Lightning isolates the sanity check's
+random state), so both shuffle and drop out alike from there on.
 """
 
 from __future__ import annotations
@@ -19,11 +21,8 @@ import torch
 
 
 class RandomStateResume(L.Callback):
-    """Saves torch's, numpy's and Python's random states in every checkpoint; restores them at
-    the first training epoch after a checkpoint is loaded. Added by ``mmlang.training.build``."""
-
-    def __init__(self) -> None:
-        self._pending: dict[str, Any] | None = None
+    """Saves torch's, numpy's and Python's random states in every checkpoint and restores them
+    when one is loaded. Added by ``mmlang.training.build``."""
 
     def state_dict(self) -> dict[str, Any]:
         """Tensors, ints and tuples only: Lightning loads checkpoints with ``weights_only=True``."""
@@ -33,16 +32,11 @@ class RandomStateResume(L.Callback):
                           "has_gauss": int(has_gauss), "gauss": float(gauss)}}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
-        self._pending = state_dict
-
-    def on_train_epoch_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        if self._pending is not None:
-            state, self._pending = self._pending, None
-            torch.set_rng_state(state["torch"])
-            random.setstate(state["python"])
-            saved = state["numpy"]
-            np.random.set_state(("MT19937", saved["keys"].numpy().astype(np.uint32), saved["position"],
-                                 saved["has_gauss"], saved["gauss"]))
+        torch.set_rng_state(state_dict["torch"])
+        random.setstate(state_dict["python"])
+        saved = state_dict["numpy"]
+        np.random.set_state(("MT19937", saved["keys"].numpy().astype(np.uint32), saved["position"],
+                             saved["has_gauss"], saved["gauss"]))
 
 
 class ConfigInCheckpoint(L.Callback):
