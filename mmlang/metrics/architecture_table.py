@@ -125,7 +125,7 @@ class ArchitectureTable:
 
     def plot_slots(self, path: str | Path) -> Path:
         """Per-slot accuracy on the generalization set: which word each architecture still gets wrong."""
-        labels = [f"{condition_label(c)}\n{slot}" for c in CONDITIONS for slot in SLOTS]
+        labels = [condition_label(c).removesuffix(" A4").replace(" ", "\n", 1) + f"\n{slot}" for c in CONDITIONS for slot in SLOTS]
         series = {}
         for arch in self.architectures:
             spreads = [(self.cells[(arch, c)].slots.get(s) if (arch, c) in self.cells else None)
