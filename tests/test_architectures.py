@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from tensordict import TensorDict
 from torch import Tensor
@@ -126,6 +127,21 @@ def test_slot_network_says_a_word_only_through_its_slot() -> None:
     slot_of = torch.tensor(SLOT_OF_WORD)
     changed = (after - before).abs().amax(dim=(0, 1)) > 1e-6
     assert changed[slot_of == SLOTS.index("colour")].all() and not changed[slot_of != SLOTS.index("colour")].any()
+
+
+def test_width_cost_charges_each_gate_by_its_modality_s_width() -> None:
+    """``gate_cost: width``: an open vision gate (32 features) costs 32/6 an open joints gate,
+    the costs average 1 over the gated modalities, and an unknown cost is refused by name."""
+    plain, charged = build("arch=slots").train(), build("arch=slots_mdl").train()
+    widths = {n: charged.encoders[n].out_features for n in charged.gated}
+    assert widths == {"vision": 32, "joints": 6}
+    costs = {n: float(charged.gate_costs[0, m]) for m, n in enumerate(charged.gated)}
+    assert costs["vision"] / costs["joints"] == pytest.approx(32 / 6) and sum(costs.values()) == pytest.approx(2)
+    charged.gates.load_state_dict(plain.gates.state_dict())
+    expected = plain.penalty_weight * (plain.gates.expected_open() * charged.gate_costs).sum()
+    torch.testing.assert_close(charged.penalty(), expected)
+    with pytest.raises(InstantiationException, match=r"gate_cost='bits': choose one of gate, width"):
+        build("arch=slots", "+model.gate_cost=bits")
 
 
 @pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n.startswith("arch=") and n != "arch=lstm"])

@@ -23,7 +23,7 @@ hydra:
   sweeper:
     # Architecture-major, then condition, then seed: an architecture's runs finish together.
     params:
-      arch: slots_prior,slots,spatial_attention,encoder_decoder,gru,transformer
+      arch: slots_prior,slots,slots_mdl,spatial_attention,encoder_decoder,gru,transformer
       experiment: >-
         grid/v1_c1_o4_a4,
         grid/v2_c6_o4_a4,

@@ -17,6 +17,11 @@ weights, as it could a scaled input.
 
 A named prior (``prior: {action: [joints], ...}``) fixes a slot's gates instead of learning
 them: hand-built knowledge, reported as such beside the learned models.
+
+``gate_cost: width`` charges each open gate by its modality's width (features into the slot's
+core, relative to the gated modalities' mean), a description-length prior: of two modalities
+that explain a slot equally well on the training data, the narrower one is cheaper to keep. It
+names no slot or modality; which gates stay open is still learned.
 """
 
 from __future__ import annotations
@@ -76,6 +81,8 @@ class SlotModularNetwork(LanguageLearner):
         slot_core: builds each slot's core (and the timing core) from ``in_features=``.
         gates: ``{init_open, temperature}`` of the hard-concrete gates.
         penalty_weight: weight of the expected number of open gates in the training loss.
+        gate_cost: ``gate`` (each open gate costs 1) or ``width`` (its encoder's output width
+            over the mean width of the gated encoders; module docstring).
         prior: ``{slot: [encoder names]}`` fixes that slot's gates open for exactly these
             encoders (the others closed); an empty dict learns every slot's gates.
         **shared: the other ``LanguageLearner`` arguments.
@@ -83,7 +90,7 @@ class SlotModularNetwork(LanguageLearner):
 
     def __init__(self, encoders: Mapping[str, Encoder] | Sequence[Encoder], always_read: Sequence[str],
                  slot_core: Callable[..., RecurrentCore], gates: Mapping[str, float], penalty_weight: float,
-                 prior: Mapping[str, Sequence[str]], **shared: Any) -> None:
+                 prior: Mapping[str, Sequence[str]], gate_cost: str = "gate", **shared: Any) -> None:
         super().__init__(encoders, **shared)
         unknown = [n for n in always_read if n not in self.encoders]
         if unknown:
@@ -94,6 +101,11 @@ class SlotModularNetwork(LanguageLearner):
             raise ValueError("SlotModularNetwork needs at least one gated encoder (one not in always_read)")
         self.gates = HardConcreteGates(len(SLOTS), len(self.gated), **gates)
         self.penalty_weight = penalty_weight
+        widths = torch.tensor([float(self.encoders[n].out_features) for n in self.gated])
+        costs = {"gate": torch.ones_like(widths), "width": widths / widths.mean()}
+        if gate_cost not in costs:
+            raise ValueError(f"gate_cost={gate_cost!r}: choose one of {', '.join(costs)}")
+        self.register_buffer("gate_costs", costs[gate_cost].expand(len(SLOTS), -1).clone(), persistent=False)
         fixed = torch.full((len(SLOTS), len(self.gated)), float("nan"))  # nan: learned
         for slot, names in prior.items():
             if slot not in SLOTS or any(n not in self.gated for n in names):
@@ -134,7 +146,7 @@ class SlotModularNetwork(LanguageLearner):
         learned = self.fixed_gates.isnan()
         if self.penalty_weight == 0 or not bool(learned.any()):
             return None
-        return self.penalty_weight * self.gates.expected_open()[learned].sum()
+        return self.penalty_weight * (self.gates.expected_open() * self.gate_costs)[learned].sum()
 
     def readable_internals(self) -> dict[str, Tensor]:
         internals = super().readable_internals()
