@@ -7,6 +7,8 @@ shaders, 10-25 s on SwiftShader); each case adds its actor, takes a picture and 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 
@@ -14,15 +16,9 @@ import numpy as np
 import pytest
 
 from mmlang.language import COLOUR_WORDS, OBJECT_WORDS
+from mmlang.sim.actors import build_object_actor
 from mmlang.sim.engine import sapien
-from mmlang.sim.objects import (
-    _BUILDERS,
-    COLOURS,
-    build_object_actor,
-    colour_rgb,
-    object_geometry,
-    object_names,
-)
+from mmlang.sim.objects import _BUILDERS, COLOURS, colour_rgb, object_geometry, object_names
 
 #: The gripper opens about 8 cm; every object must fit between its fingers with room to spare.
 MAX_GRASP_WIDTH = 0.055
@@ -100,6 +96,27 @@ def test_builders_are_deterministic() -> None:
         meshes_b = b.parts + [m for m, _ in b.fixed_parts]
         for ma, mb in zip(meshes_a, meshes_b, strict=True):
             np.testing.assert_array_equal(ma.vertices, mb.vertices, err_msg=name)
+
+
+def test_geometry_and_action_planning_import_no_simulator() -> None:
+    """Planning needs only the shapes: ``mmlang.actions`` and ``mmlang.sim.objects`` load, and
+    every action plans on every object, in a process that never imports SAPIEN."""
+    code = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from mmlang.actions import Action, Target\n"
+        "from mmlang.language import OBJECT_WORDS\n"
+        "from mmlang.sim.objects import object_geometry\n"
+        "for obj in OBJECT_WORDS:\n"
+        "    target = Target(np.array([0.2, 0.0, 0.0]), 0.3, object_geometry(obj), np.array([0.0, 1.0, 0.0]))\n"
+        "    for word, action in Action.registry.items():\n"
+        "        assert len(action().plan(target)) >= 3, (word, obj)\n"
+        "assert Action.registry\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'sapien' or m == 'mmlang.sim.engine'))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"
 
 
 def test_unknown_names_fail_with_the_valid_ones() -> None:

@@ -18,7 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mmlang.sim.engine import sapien
-from mmlang.sim.objects import COLOURS, build_object_actor, object_names
+from mmlang.sim.actors import build_object_actor
+from mmlang.sim.objects import COLOURS, object_names
 from mmlang.sim.tabletop import Placement, Tabletop, camera_pose
 from mmlang.sim.world import CameraConfig, WorldConfig
 

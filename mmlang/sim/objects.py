@@ -1,4 +1,6 @@
-"""The study's nine tabletop objects and six paint colours, built as SAPIEN actors.
+"""The study's nine tabletop objects and six paint colours, as geometry: no simulator here,
+so action planning and the data side use the shapes without importing SAPIEN
+(``mmlang.sim.actors`` builds them as SAPIEN actors).
 
 Each object is a small list of convex (or nearly convex) ``trimesh`` parts, because PhysX
 collides dynamic bodies only through convex shapes: a part's collision shape is its convex
@@ -11,21 +13,22 @@ object rests on the table when its frame sits at table height), x/y origin at th
 between the gripper fingers when grasping. Objects are 4-10 cm across and every one can be
 grasped across a horizontal axis of at most 5.5 cm (``width_along_grasp``).
 
-Adding an object is one builder function decorated with ``@register_object(name)``.
+Adding an object is one builder function decorated with ``@register_object(name)``, built
+from the primitives of ``mmlang.sim.meshes``.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import trimesh
 
 from mmlang.language import COLOUR_WORDS, OBJECT_WORDS
-from mmlang.sim.engine import sapien
+from mmlang.sim.meshes import bounds, box, frustum, hull, revolved, sphere_polygon_decal, tube
 
 RGB = tuple[float, float, float]
 
@@ -47,16 +50,6 @@ STEM_BROWN: RGB = (0.30, 0.18, 0.06)
 LEAF_GREEN: RGB = (0.20, 0.55, 0.12)
 STRIPE_WHITE: RGB = (0.97, 0.97, 0.97)
 
-#: Solid plastic or wood: masses of about 10-90 g for these sizes.
-DEFAULT_DENSITY = 800.0
-#: Enough grip for a two-finger grasp of these light objects; more makes round or tall
-#: objects tip over and climb the pusher when pushed instead of sliding.
-DEFAULT_STATIC_FRICTION = 0.7
-DEFAULT_DYNAMIC_FRICTION = 0.5
-DEFAULT_RESTITUTION = 0.0
-
-#: Faces meeting at more than this angle render with a hard edge, flatter ones smooth.
-_HARD_EDGE_ANGLE = math.radians(30.0)
 #: Decorations sit this far outside the painted surface so they are never hidden by it.
 _DECAL_OFFSET = 0.0004
 
@@ -86,7 +79,7 @@ class ObjectGeometry:
     @property
     def extents(self) -> np.ndarray:
         """Size (x, y, z) of the axis-aligned box around the painted parts."""
-        lo, hi = _bounds(self.parts)
+        lo, hi = bounds(self.parts)
         return hi - lo
 
 
@@ -130,193 +123,6 @@ def colour_rgb(colour: str) -> RGB:
     return COLOURS[colour]
 
 
-def build_object_actor(
-    scene: sapien.Scene,
-    name: str,
-    colour: str,
-    *,
-    density: float = DEFAULT_DENSITY,
-    static_friction: float = DEFAULT_STATIC_FRICTION,
-    dynamic_friction: float = DEFAULT_DYNAMIC_FRICTION,
-    restitution: float = DEFAULT_RESTITUTION,
-    pose: sapien.Pose | None = None,
-    actor_name: str | None = None,
-) -> sapien.Entity:
-    """Add object ``name`` painted ``colour`` to ``scene`` as a dynamic rigid body.
-
-    One convex collision shape per part; visual meshes for parts and decorations, unless the
-    scene is physics-only. Meshes are prepared once per object and process, so later builds
-    take about a millisecond.
-    """
-    rgb = colour_rgb(colour)
-    prepared = _prepared(name)
-    physx_material = sapien.physx.PhysxMaterial(static_friction, dynamic_friction, restitution)
-
-    body = sapien.physx.PhysxRigidDynamicComponent()
-    for hull in prepared.hulls:
-        shape = sapien.physx.PhysxCollisionShapeConvexMesh(hull, np.ones(3, np.float32), physx_material)
-        shape.set_density(density)
-        body.attach(shape)
-
-    entity = sapien.Entity()
-    entity.name = actor_name or f"{colour} {name}"
-    entity.add_component(body)
-    if _has_renderer(scene):
-        entity.add_component(_render_body(prepared, rgb))
-    entity.set_pose(pose or sapien.Pose())
-    scene.add_entity(entity)
-    return entity
-
-
-# ----------------------------------------------------------------------------------------
-# Mesh preparation for SAPIEN (cached per object)
-
-_MeshArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-
-@dataclass(frozen=True)
-class _Prepared:
-    painted: _MeshArrays
-    fixed: list[tuple[_MeshArrays, RGB]]
-    hulls: list[np.ndarray]
-
-
-@functools.cache
-def _prepared(name: str) -> _Prepared:
-    """Render arrays and collision hull points of an object, computed once per process.
-
-    Parts of one colour are drawn as one mesh: a CPU renderer pays per draw, and the ring's
-    twelve parts cost it twelve."""
-    geometry = object_geometry(name)
-    by_colour: dict[RGB, list[_MeshArrays]] = {}
-    for mesh, rgb in geometry.fixed_parts:
-        by_colour.setdefault(rgb, []).append(_mesh_arrays(mesh))
-    return _Prepared(
-        painted=_merged([_mesh_arrays(part) for part in geometry.parts]),
-        fixed=[(_merged(meshes), rgb) for rgb, meshes in by_colour.items()],
-        hulls=[np.asarray(part.convex_hull.vertices, np.float32) for part in geometry.parts],
-    )
-
-
-def _merged(meshes: list[_MeshArrays]) -> _MeshArrays:
-    """One mesh of several: vertices stacked, each mesh's triangles shifted by the vertices before it."""
-    offsets = np.cumsum([0] + [len(m[0]) for m in meshes[:-1]])
-    return (
-        np.concatenate([m[0] for m in meshes]),
-        np.concatenate([m[1] + np.uint32(o) for m, o in zip(meshes, offsets)]),
-        np.concatenate([m[2] for m in meshes]),
-        np.concatenate([m[3] for m in meshes]),
-    )
-
-
-def _mesh_arrays(mesh: trimesh.Trimesh) -> _MeshArrays:
-    """Vertices, triangles, normals and (unused) uvs, split at hard edges for shading."""
-    shaded = trimesh.graph.smooth_shade(mesh, angle=_HARD_EDGE_ANGLE)
-    vertices = np.asarray(shaded.vertices, np.float32)
-    return (
-        vertices,
-        np.asarray(shaded.faces, np.uint32),
-        np.asarray(shaded.vertex_normals, np.float32),
-        np.zeros((len(vertices), 2), np.float32),
-    )
-
-
-def _has_renderer(scene: sapien.Scene) -> bool:
-    try:
-        scene.get_system("render")
-    except RuntimeError:
-        return False
-    return True
-
-
-def _render_body(prepared: _Prepared, rgb: RGB) -> sapien.render.RenderBodyComponent:
-    """Visual meshes: parts in the paint colour, decorations in their own colours."""
-    render = sapien.render.RenderBodyComponent()
-    paint = sapien.render.RenderMaterial(base_color=[*rgb, 1.0])
-    render.attach(_render_shape(prepared.painted, paint))
-    for mesh, own_rgb in prepared.fixed:
-        render.attach(_render_shape(mesh, sapien.render.RenderMaterial(base_color=[*own_rgb, 1.0])))
-    return render
-
-
-def _render_shape(mesh: _MeshArrays, material: sapien.render.RenderMaterial) -> sapien.render.RenderShapeTriangleMesh:
-    return sapien.render.RenderShapeTriangleMesh(*mesh, material)
-
-
-# ----------------------------------------------------------------------------------------
-# Shape helpers shared by the builders
-
-
-def _bounds(meshes: Iterable[trimesh.Trimesh]) -> tuple[np.ndarray, np.ndarray]:
-    vertices = np.concatenate([m.vertices for m in meshes])
-    return vertices.min(axis=0), vertices.max(axis=0)
-
-
-def _hull(points: np.ndarray) -> trimesh.Trimesh:
-    """Convex hull of a point cloud: the building block of every convex part."""
-    return trimesh.convex.convex_hull(np.asarray(points, float))
-
-
-def _circle(radius: float, z: float, sections: int = 32) -> np.ndarray:
-    angles = np.linspace(0.0, 2.0 * math.pi, sections, endpoint=False)
-    return np.column_stack([radius * np.cos(angles), radius * np.sin(angles), np.full(sections, z)])
-
-
-def _frustum(radius_bottom: float, radius_top: float, z0: float, z1: float, sections: int = 32) -> trimesh.Trimesh:
-    """Upright cylinder (equal radii), truncated cone, or cone (``radius_top`` 0) on the z axis."""
-    return _hull(np.vstack([_circle(radius_bottom, z0, sections), _circle(max(radius_top, 1e-5), z1, sections)]))
-
-
-def _box(size: Sequence[float], centre: Sequence[float]) -> trimesh.Trimesh:
-    return trimesh.creation.box(extents=size, transform=trimesh.transformations.translation_matrix(centre))
-
-
-def _revolved(profile: np.ndarray, sections: int = 40) -> trimesh.Trimesh:
-    """Surface of revolution about z of a (radius, z) profile running from the axis to the axis."""
-    return trimesh.creation.revolve(np.asarray(profile, float), sections=sections)
-
-
-@functools.cache
-def _unit_sphere_points(subdivisions: int) -> np.ndarray:
-    return trimesh.creation.icosphere(subdivisions=subdivisions).vertices
-
-
-def _tube(
-    centres: np.ndarray, radii: Sequence[float], z_scale: float = 1.0, closed: bool = False
-) -> list[trimesh.Trimesh]:
-    """Convex segments along a curve: the hull of each pair of neighbouring balls.
-
-    Neighbouring segments share a ball, so the chain is gap-free at any bend; ``z_scale``
-    stretches the balls vertically (below 1: a banana that does not roll; above 1: a ring
-    tall enough for the fingers); ``closed`` joins the last ball to the first.
-    """
-    sphere = _unit_sphere_points(2) * np.array([1.0, 1.0, z_scale])
-    balls = [np.asarray(c, float) + r * sphere for c, r in zip(centres, radii, strict=True)]
-    pairs = list(zip(balls, balls[1:] + balls[:1] if closed else balls[1:]))
-    return [_hull(np.vstack(pair)) for pair in pairs]
-
-
-def _sphere_polygon_decal(
-    centre: np.ndarray, corner_dirs: np.ndarray, corner_dist: float, radius: float
-) -> trimesh.Trimesh:
-    """A spherical polygon decal on a ball of about ``radius``, centred on unit ``centre``.
-
-    The corners lie ``corner_dist`` from the centre towards the unit tangent ``corner_dirs``
-    in the tangent plane at distance 1 (gnomonic projection); the fan is subdivided and pushed
-    onto the sphere of ``radius``.
-    """
-    vertices = np.vstack([centre, centre + corner_dist * corner_dirs])
-    n = len(corner_dirs)
-    faces = np.array([[0, 1 + i, 1 + (i + 1) % n] for i in range(n)])
-    for _ in range(3):
-        vertices, faces = trimesh.remesh.subdivide(vertices, faces)
-    vertices = radius * vertices / np.linalg.norm(vertices, axis=1, keepdims=True)
-    decal = trimesh.Trimesh(vertices, faces)
-    inward = np.einsum("ij,ij->i", decal.face_normals, decal.triangles_center) < 0
-    decal.faces[inward] = decal.faces[inward][:, ::-1]
-    return decal
-
-
 def _finish(
     parts: list[trimesh.Trimesh],
     fixed_parts: list[tuple[trimesh.Trimesh, RGB]],
@@ -327,7 +133,7 @@ def _finish(
 
     ``grasp_height`` is given in the builder's coordinates and shifted with the object.
     """
-    lowest = _bounds(parts)[0][2]
+    lowest = bounds(parts)[0][2]
     shift = trimesh.transformations.translation_matrix([0.0, 0.0, -lowest])
     for mesh in [*parts, *(m for m, _ in fixed_parts)]:
         mesh.apply_transform(shift)
@@ -358,9 +164,9 @@ def _apple() -> ObjectGeometry:
     z = -0.95 * radius * np.cos(t) - dimple_depth * np.exp(-((r / dimple_width) ** 2)) * (t > math.pi / 2)
     base = np.flatnonzero(r >= base_radius)[0]
     r, z = np.concatenate([[0.0], r[base:]]), np.concatenate([[z[base]], z[base:]])
-    body = _revolved(np.column_stack([r, z]))
+    body = revolved(np.column_stack([r, z]))
     top = z[-1]
-    stem = _tube(np.array([[0.0, 0.0, top - 0.002], [0.001, 0.0, top + 0.010]]), [0.0018, 0.0014])
+    stem = tube(np.array([[0.0, 0.0, top - 0.002], [0.001, 0.0, top + 0.010]]), [0.0018, 0.0014])
     leaf = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
     leaf.apply_transform(
         trimesh.transformations.concatenate_matrices(
@@ -387,10 +193,10 @@ def _banana() -> ObjectGeometry:
         return centres[end] + distance * np.array([side * math.cos(half_angle), math.sin(half_angle), rise])
 
     stalk_end = beyond(-1, 0.011, rise=0.15)
-    parts = _tube(np.vstack([centres, stalk_end]), [*radii, 0.003], z_scale=0.85)
+    parts = tube(np.vstack([centres, stalk_end]), [*radii, 0.003], z_scale=0.85)
     tips = [
-        _tube(np.array([stalk_end, beyond(-1, 0.013, rise=0.15)]), [0.0033, 0.0033])[0],
-        _tube(np.array([beyond(0, 0.002), beyond(0, 0.005)]), [0.0036, 0.0026])[0],
+        tube(np.array([stalk_end, beyond(-1, 0.013, rise=0.15)]), [0.0033, 0.0033])[0],
+        tube(np.array([beyond(0, 0.002), beyond(0, 0.005)]), [0.0036, 0.0026])[0],
     ]
     return _finish(parts, [(tip, STEM_BROWN) for tip in tips], grasp_yaw=math.pi / 2, grasp_height=0.0)
 
@@ -399,14 +205,14 @@ def _banana() -> ObjectGeometry:
 def _cup() -> ObjectGeometry:
     """An open mug: a walled body (its hull, the collision shape, is a solid cylinder) and a handle."""
     radius, height, wall, base = 0.024, 0.058, 0.0035, 0.005
-    body = _revolved(
+    body = revolved(
         np.array([[0.0, 0.0], [radius - 0.002, 0.0], [radius, 0.002], [radius, height],
                   [radius - wall, height], [radius - wall, base], [0.0, base]])
     )
     a = np.linspace(-1.35, 1.35, 6)
     handle_centres = np.column_stack([radius + 0.002 + 0.014 * np.cos(a), np.zeros_like(a), 0.031 + 0.017 * np.sin(a)])
     handle_centres[[0, -1], 0] -= 0.004
-    handle = _tube(handle_centres, [0.0042] * len(a))
+    handle = tube(handle_centres, [0.0042] * len(a))
     return _finish([body, *handle], [], grasp_yaw=math.pi / 2, grasp_height=0.035)
 
 
@@ -428,7 +234,7 @@ def _football() -> ObjectGeometry:
         tangents /= np.linalg.norm(tangents, axis=1, keepdims=True)
         ref = tangents[0]
         order = np.argsort(np.arctan2(tangents @ np.cross(v, ref), tangents @ ref))
-        patches.append(_sphere_polygon_decal(v, tangents[order], 0.33, radius + _DECAL_OFFSET))
+        patches.append(sphere_polygon_decal(v, tangents[order], 0.33, radius + _DECAL_OFFSET))
     return _finish([ball], [(trimesh.util.concatenate(patches), BLACK)], grasp_yaw=0.0, grasp_height=0.0)
 
 
@@ -436,14 +242,14 @@ def _football() -> ObjectGeometry:
 def _book() -> ObjectGeometry:
     """A closed book lying flat: painted covers and spine, cream page edges on three sides."""
     length, width, thickness, cover = 0.076, 0.052, 0.020, 0.0025
-    block = _box([length, width, thickness], [0.0, 0.0, thickness / 2])
+    block = box([length, width, thickness], [0.0, 0.0, thickness / 2])
     pages_height = thickness - 2 * cover
     skin = 2 * _DECAL_OFFSET
     z = thickness / 2
     pages = [
-        _box([skin, width - 2 * cover, pages_height], [length / 2 + _DECAL_OFFSET, 0.0, z]),
-        _box([skin, width - 2 * cover, pages_height], [-length / 2 - _DECAL_OFFSET, 0.0, z]),
-        _box([length - 2 * cover, skin, pages_height], [0.0, width / 2 + _DECAL_OFFSET, z]),
+        box([skin, width - 2 * cover, pages_height], [length / 2 + _DECAL_OFFSET, 0.0, z]),
+        box([skin, width - 2 * cover, pages_height], [-length / 2 - _DECAL_OFFSET, 0.0, z]),
+        box([length - 2 * cover, skin, pages_height], [0.0, width / 2 + _DECAL_OFFSET, z]),
     ]
     return _finish([block], [(p, PAGE_CREAM) for p in pages], grasp_yaw=math.pi / 2, grasp_height=thickness / 2)
 
@@ -456,12 +262,12 @@ def _pylon() -> ObjectGeometry:
     def cone_radius(z: float) -> float:
         return radius + (top_radius - radius) * (z - plate_h) / (height - plate_h)
 
-    cone = _frustum(radius, top_radius, plate_h, height)
+    cone = frustum(radius, top_radius, plate_h, height)
     bands = [
-        _frustum(cone_radius(z0) + _DECAL_OFFSET, cone_radius(z1) + _DECAL_OFFSET, z0, z1)
+        frustum(cone_radius(z0) + _DECAL_OFFSET, cone_radius(z1) + _DECAL_OFFSET, z0, z1)
         for z0, z1 in ((0.024, 0.032), (0.044, 0.051))
     ]
-    parts = [_box([plate, plate, plate_h], [0.0, 0.0, plate_h / 2]), cone]
+    parts = [box([plate, plate, plate_h], [0.0, 0.0, plate_h / 2]), cone]
     return _finish(parts, [(b, STRIPE_WHITE) for b in bands], grasp_yaw=0.0, grasp_height=0.036)
 
 
@@ -475,9 +281,9 @@ def _bottle() -> ObjectGeometry:
         np.column_stack([neck_r + (radius - neck_r) * np.cos(shoulder), body_h + (neck_z - body_h) * np.sin(shoulder)]),
         [[0.0, neck_z]],
     ])
-    body = _revolved(profile)
-    neck = _frustum(neck_r, neck_r, neck_z - 0.002, 0.074)
-    cap = _frustum(0.0100, 0.0100, 0.073, 0.083)
+    body = revolved(profile)
+    neck = frustum(neck_r, neck_r, neck_z - 0.002, 0.074)
+    cap = frustum(0.0100, 0.0100, 0.073, 0.083)
     return _finish([body, neck, cap], [], grasp_yaw=0.0, grasp_height=0.030)
 
 
@@ -493,7 +299,7 @@ def _star() -> ObjectGeometry:
         notches = [[inner * math.cos(a + s * math.pi / 5), inner * math.sin(a + s * math.pi / 5)] for s in (-1, 1)]
         top = [[*tip, tip_h], *([*n, notch_h] for n in notches), [0.0, 0.0, centre_h]]
         bottom = [[x, y, 0.0] for x, y, _ in top]
-        parts.append(_hull(np.array(top + bottom)))
+        parts.append(hull(np.array(top + bottom)))
     return _finish(parts, [], grasp_yaw=0.0, grasp_height=0.008)
 
 
@@ -504,7 +310,7 @@ def _ring() -> ObjectGeometry:
     major, minor, n = 0.020, 0.0068, 12
     a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
     centres = np.column_stack([major * np.cos(a), major * np.sin(a), np.zeros(n)])
-    return _finish(_tube(centres, [minor] * n, z_scale=1.35, closed=True), [], grasp_yaw=0.0, grasp_height=0.0)
+    return _finish(tube(centres, [minor] * n, z_scale=1.35, closed=True), [], grasp_yaw=0.0, grasp_height=0.0)
 
 
 assert object_names() == OBJECT_WORDS, "registered objects must be the vocabulary's object words, in order"

@@ -17,7 +17,8 @@ from transforms3d.quaternions import mat2quat
 
 from mmlang.sim.engine import sapien
 from mmlang.sim.vulkan import quiet_driver_stderr
-from mmlang.sim.objects import build_object_actor, object_geometry
+from mmlang.sim.actors import build_object_actor
+from mmlang.sim.objects import object_geometry
 from mmlang.sim.arm import FINGER_MIN_GAP, N_ARM_JOINTS
 from mmlang.sim.robot import build_arm, finger_target, finger_targets
 from mmlang.sim.world import WorldConfig
