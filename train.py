@@ -13,40 +13,15 @@ as the final model reached it), so Hydra sweepers such as Optuna can drive it.
 
 from __future__ import annotations
 
-import logging
-import math
-
 import hydra
 from omegaconf import DictConfig
 
-from mmlang.grid import GridRun, finish_wandb, monitored_value
-from mmlang.training import build, run
-
-log = logging.getLogger(__name__)
+from mmlang.grid import train
 
 
 @hydra.main(version_base="1.3", config_path="conf", config_name="train")
 def main(cfg: DictConfig) -> float:
-    grid_run = GridRun.of(cfg)
-    if grid_run is not None:
-        finished = grid_run.finished(cfg)
-        if finished is not None:
-            return monitored_value(finished["metrics"], cfg.model.monitor)
-        if cfg.grid.prepare_only:
-            datamodule, _, _ = build(cfg)
-            datamodule.prepare_data()
-            return math.nan  # nothing trained, nothing measured
-    try:
-        metrics = run(cfg)
-    except Exception:
-        if grid_run is not None:  # Hydra goes on to the next run and raises only at the sweep's end
-            log.exception("grid: %s failed; the sweep goes on, and rerunning it retries this run", cfg.grid.run)
-        raise
-    finally:
-        finish_wandb()
-    if grid_run is not None:
-        grid_run.publish()
-    return monitored_value(metrics, cfg.model.monitor)
+    return train(cfg)
 
 
 if __name__ == "__main__":

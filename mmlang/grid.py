@@ -10,6 +10,7 @@ copied to the committed place, so a fresh clone resumes where the grid stopped.
 from __future__ import annotations
 
 import logging
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +24,7 @@ from mmlang.data.conditions import TRAIN, VAL
 from mmlang.files import anchored, read_json, write_atomic
 from mmlang.metrics.repeats import differing_keys
 from mmlang.metrics.study_table import uses_joints
-from mmlang.training import ConfigError, resolved_config
+from mmlang.training import ConfigError, build, resolved_config, run
 
 log = logging.getLogger(__name__)
 
@@ -105,3 +106,35 @@ class GridRun:
     def publish(self) -> None:
         """Copy the run's results.json to its committed place (whole or not at all)."""
         write_atomic(self.stored, self.results.read_text())
+
+
+def train(cfg: DictConfig) -> float:
+    """What ``python train.py`` does with a composed config; returns the monitored metric (as
+    the final model reached it) for Hydra's sweepers.
+
+    Outside a grid it runs (``mmlang.training.run``). A grid run that has finished is skipped;
+    with ``grid.prepare_only`` only its data and feature caches are made; otherwise it runs
+    (continuing from its last.ckpt if interrupted) and its results are published to the
+    committed place. A failed grid run is logged and raised: Hydra goes on to the next run of
+    the sweep and reports the failure at its end, and rerunning the sweep retries it.
+    """
+    grid_run = GridRun.of(cfg)
+    if grid_run is not None:
+        finished = grid_run.finished(cfg)
+        if finished is not None:
+            return monitored_value(finished["metrics"], cfg.model.monitor)
+        if cfg.grid.prepare_only:
+            datamodule, _, _ = build(cfg)
+            datamodule.prepare_data()
+            return math.nan  # nothing trained, nothing measured
+    try:
+        metrics = run(cfg)
+    except Exception:
+        if grid_run is not None:
+            log.exception("grid: %s failed; the sweep goes on, and rerunning it retries this run", cfg.grid.run)
+        raise
+    finally:
+        finish_wandb()
+    if grid_run is not None:
+        grid_run.publish()
+    return monitored_value(metrics, cfg.model.monitor)

@@ -10,15 +10,13 @@ from __future__ import annotations
 
 import logging
 import re
-import resource
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import lightning as L
 from hydra.errors import InstantiationException
-from hydra.utils import instantiate
+from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 import torch
 
@@ -30,6 +28,8 @@ from mmlang.metrics.repeats import config_differences
 from mmlang.models import LanguageLearner
 
 log = logging.getLogger(__name__)
+#: A key missing from a config (distinct from a key whose value is None).
+_ABSENT = object()
 
 
 class ConfigError(ValueError):
@@ -48,11 +48,19 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]
         raise ConfigError(f"cfg.model must build a mmlang.models.LanguageLearner subclass (conf/model/), got {type(model).__name__}")
     datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
                             features=model.cached_features())
-    callbacks = [instantiate(c) for c in (cfg.get("callbacks") or {}).values() if c is not None]
-    callbacks += [RandomStateResume(), ConfigInCheckpoint(resolved_config(cfg)["model"])]
+    config = resolved_config(cfg)
+    callbacks = [_callback(c, config) for c in (cfg.get("callbacks") or {}).values() if c is not None]
+    callbacks += [RandomStateResume(), ConfigInCheckpoint(config["model"])]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     return datamodule, model, trainer
+
+
+def _callback(node: DictConfig, config: dict[str, Any]) -> L.Callback:
+    """A callback of ``cfg.callbacks``; the report is given the run's resolved config."""
+    if issubclass(get_class(node._target_), StudyReport):
+        return instantiate(node, _partial_=True)(run_config=config)  # plain data: not merged into a config
+    return instantiate(node)
 
 
 def build_data(cfg: DictConfig, keys: Sequence[str] = (), features: Mapping[str, Any] | None = None) -> StudyDataModule:
@@ -167,43 +175,24 @@ def _lookup(config: dict[str, Any], dotted: str) -> Any:
     return node
 
 
-_ABSENT = object()
-
-
 def run(cfg: DictConfig) -> dict[str, Any]:
-    """Everything ``python train.py`` does; returns the metrics written to results.json."""
-    start = time.perf_counter()
+    """Everything ``python train.py`` does; returns the metrics written to results.json (by
+    the ``StudyReport`` callback, which also records the run's config, times and provenance)."""
     L.seed_everything(cfg.seed, workers=True)
     datamodule, model, trainer = build(cfg)
     ckpt = checkpoint_to_load(cfg)
-    resumed = None
     if ckpt is not None:
-        state = check_checkpoint_fits(ckpt, model, resolved_config(cfg)["model"])
-        resumed = {"checkpoint": str(ckpt), "epoch": int(state.get("epoch", 0)), "global_step": int(state.get("global_step", 0))}
+        state = check_checkpoint_fits(ckpt, model, OmegaConf.to_container(cfg.model, resolve=True))
         if cfg.train:
             log.info("resuming from %s: %d epochs done (step %d); training continues from there",
-                     ckpt, resumed["epoch"] + 1, resumed["global_step"])
+                     ckpt, int(state.get("epoch", 0)) + 1, int(state.get("global_step", 0)))
     log.info("data: %s; run dir: %s (relative paths are anchored at %s)", datamodule.root, cfg.paths.output_dir, PROJECT_ROOT)
-    datamodule.prepare_data()  # missing splits and feature caches (both resume)
-    generated = time.perf_counter()
+    datamodule.prepare_data()  # missing splits and feature caches (both resume), timed by the DataModule
     if cfg.train:
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt)
-    trained = time.perf_counter()
-    report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
-    if report is not None:
-        report.context = {
-            "config": resolved_config(cfg),
-            "datasets": {split: str(path) for split, path in datamodule.split_paths().items()},
-            "seconds": {"data": generated - start, "training": trained - generated},
-            "resumed_from": resumed,
-            "parameters": {"trainable": sum(p.numel() for p in model.parameters() if p.requires_grad),
-                           "total": sum(p.numel() for p in model.parameters())},
-            "epochs_trained": trainer.current_epoch if cfg.train else None,
-            "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
-        }
     trainer.test(model, datamodule=datamodule, ckpt_path=None if cfg.train else ckpt, verbose=False)
-    if report is not None:
-        log.info("results: %s", Path(report.output_dir) / "results.json")
-        return report.metrics
-    return {}
-
+    report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
+    if report is None:
+        return {}
+    log.info("results: %s", report.output_dir / "results.json")
+    return report.metrics

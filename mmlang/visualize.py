@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import imageio.v3 as iio
 import matplotlib
@@ -136,6 +137,27 @@ def accuracy_heatmap(path: str | Path, rows: Sequence[str], columns: Sequence[st
     ax.set_yticks(range(len(rows)), rows, fontsize=7)
     ax.set_title(title, fontsize=9)
     fig.colorbar(image, ax=ax, fraction=0.03)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def confusion_matrix_figure(path: str | Path, confusion: Any, labels: Sequence[str], title: str) -> Path:
+    """A ``[target, predicted]`` count matrix as a heatmap, each row normalised to rates (how
+    often each target is said as each label)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    counts = np.asarray(confusion, dtype=np.float64)
+    rates = counts / np.maximum(counts.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(8, 7))
+    image = ax.imshow(rates, cmap="viridis", vmin=0, vmax=1)
+    ax.set_xticks(range(len(labels)), labels, rotation=90, fontsize=7)
+    ax.set_yticks(range(len(labels)), labels, fontsize=7)
+    ax.set_xlabel("predicted word")
+    ax.set_ylabel("target word")
+    ax.set_title(title)
+    fig.colorbar(image, ax=ax, fraction=0.046)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

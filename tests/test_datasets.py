@@ -181,3 +181,31 @@ def test_the_data_layer_reads_datasets_without_starting_the_simulator(condition:
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "[]"
+
+
+def test_data_made_by_one_renderer_are_read_by_naming_it_without_a_vulkan_probe(
+        condition: Condition, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``data.renderer`` names whose pixels to read (a kind or a full identity): the splits this
+    machine made are found by kind, read without asking for this process's renderer (as on a
+    GPU node reading a CPU machine's data), and a renderer with no data on disk is refused,
+    naming the renderers that are there."""
+    settings = config_arguments("data", without=("condition",))
+    settings.update(episodes={"train": 2, "val": 1, "test": 1}, image={"width": 32, "height": 18}, root=tmp_path,
+                    test_sets=[TEST_GENERALIZATION_V2], samples_per_epoch=None, generation_workers=1)
+    made = StudyDataModule(condition, **settings)  # renderer: null, this machine's
+    made.prepare_data()
+    here = made.specs[TRAIN].renderer
+
+    def no_probe() -> None:
+        raise AssertionError("reading named data started the Vulkan probe")
+
+    monkeypatch.setattr("mmlang.data.storage.renderer", no_probe)
+    monkeypatch.setattr("mmlang.data.generate.renderer", no_probe)
+    for named in (here.split(" ", 1)[0], here):
+        read = StudyDataModule(condition, **{**settings, "renderer": named})
+        assert read.split_paths() == made.split_paths()
+        read.prepare_data()
+        read.setup("fit")
+        assert len(read.dataset(TRAIN)) == 2
+    with pytest.raises(DatasetError, match=rf"data.renderer='nvidia': no train splits .* \(renderers there: {here}\)"):
+        StudyDataModule(condition, **{**settings, "renderer": "nvidia"})

@@ -96,6 +96,28 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     run(resumed)
     state = torch.load(last, weights_only=False)
     assert state["epoch"] > before["epoch"] and state["global_step"] == 2 * steps  # continued, not restarted
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["resumed_from"] == {"checkpoint": str(last), "epoch": before["epoch"], "global_step": steps}
+    assert results["epochs_trained"] == 2 and results["evaluated_checkpoint"] is None
+
+
+def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, data_dir: Path) -> None:
+    """results.json names the git commit (and whether the tree was dirty), the library
+    versions, the renderer of the pixels, the machine, and the wall time of every phase."""
+    run(compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=1"))
+    results = json.loads((tmp_path / "results.json").read_text())
+    made = results["provenance"]
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, check=True)
+    assert made["commit"] == head.stdout.strip() and isinstance(made["dirty"], bool)
+    assert torch.__version__.startswith(made["versions"]["torch"])
+    assert set(made["versions"]) >= {"lightning", "torchrl", "tensordict", "sapien", "timm"}
+    assert made["renderers"] == sorted({json.loads((Path(p) / "spec.json").read_text())["renderer"]
+                                        for p in results["datasets"].values()})
+    assert made["machine"]["cpu_cores"] >= 1 and made["machine"]["gpu_count"] == len(made["machine"]["gpus"])
+    assert set(results["seconds"]) == {"data", "features", "training", "evaluation"}
+    assert all(v >= 0 for v in results["seconds"].values())
+    assert results["resumed_from"] is None and results["epochs_trained"] == 1
+    assert 0 < results["parameters"]["trainable"] <= results["parameters"]["total"]
 
 
 @pytest.mark.parametrize("override, message", [
@@ -202,4 +224,6 @@ def test_eval_entry_point_evaluates_a_checkpoint(tmp_path: Path, data_dir: Path)
                       "data.report_training_sets=false", "data.test_sets=[test_generalization_v1]", config_name="eval")
     metrics = run(cfg)
     assert "test_generalization_v1" in metrics and "train_final" not in metrics
-    assert (tmp_path / "eval" / "results.json").exists()
+    results = json.loads((tmp_path / "eval" / "results.json").read_text())
+    assert results["evaluated_checkpoint"] == str(ckpt) and results["resumed_from"] is None
+    assert results["epochs_trained"] is None and "training" not in results["seconds"]

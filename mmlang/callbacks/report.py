@@ -4,55 +4,77 @@ a printed table, confusion matrices and example sentences as pictures (and in wa
 from __future__ import annotations
 
 import math
+import resource
 import time
 from pathlib import Path
 from typing import Any
 
 import lightning as L
-import matplotlib
+import torch
+from lightning.pytorch.loggers import WandbLogger
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import torch  # noqa: E402
-from lightning.pytorch.loggers import WandbLogger  # noqa: E402
-
-from mmlang.files import write_json_atomic  # noqa: E402
-from mmlang.keys import MASK, WORD  # noqa: E402
-from mmlang.language import VOCABULARY  # noqa: E402
-from mmlang.metrics import decode_sentences, sentence_text  # noqa: E402
-from mmlang.visualize import accuracy_bars  # noqa: E402
+from mmlang.files import write_json_atomic
+from mmlang.keys import MASK, WORD
+from mmlang.language import VOCABULARY
+from mmlang.metrics import decode_sentences, sentence_text
+from mmlang.models import parameter_counts
+from mmlang.provenance import provenance
+from mmlang.visualize import accuracy_bars, confusion_matrix_figure
 
 RESULTS_FILE = "results.json"
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
 
 
 class StudyReport(L.Callback):
-    """Writes the run's results when ``trainer.test`` ends.
+    """Writes the run's results when ``trainer.test`` ends: every metric of every set and mode,
+    example sentences, and what the run was, so one results.json says what was run on what.
 
-    ``context`` (the run's config, dataset ids, timings) is set by the entry point and stored
-    with the metrics, so one results.json says what was run on what.
+    ``run_config`` (the run's resolved config) is given when the callback is built
+    (``mmlang.training.build``); everything else comes from the trainer: the datasets and the
+    data phases' times from its DataModule, the training and evaluation times, the epochs
+    trained and the checkpoint a training resumed from, measured here by the trainer's hooks.
     """
 
-    def __init__(self, output_dir: str | Path, examples_per_set: int = 8) -> None:
+    def __init__(self, output_dir: str | Path, examples_per_set: int = 8, run_config: dict[str, Any] | None = None) -> None:
         self.output_dir = Path(output_dir)
         self.examples_per_set = examples_per_set
-        self.context: dict[str, Any] = {}
+        self.run_config = run_config
         self.metrics: dict[str, dict[str, dict[str, Any]]] = {}
+        self.seconds: dict[str, float] = {}
+        self.resumed_from: dict[str, Any] | None = None
+        self.evaluated_checkpoint: str | None = None
+        self._fitted = False
+        self._started = 0.0
+
+    def on_fit_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self._fitted, self._started = True, time.perf_counter()
+
+    def on_fit_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        self.seconds["training"] = time.perf_counter() - self._started
+
+    def on_load_checkpoint(self, trainer: L.Trainer, pl_module: L.LightningModule, checkpoint: dict[str, Any]) -> None:
+        """Called when ``trainer.fit`` continues from a checkpoint (after its state is read)."""
+        self.resumed_from = {"checkpoint": str(trainer.ckpt_path), "epoch": int(checkpoint.get("epoch", 0)),
+                             "global_step": int(checkpoint.get("global_step", 0))}
 
     def on_test_start(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         self._started = time.perf_counter()
+        if not self._fitted and trainer.ckpt_path is not None:
+            self.evaluated_checkpoint = str(trainer.ckpt_path)
 
     def on_test_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        self.context.setdefault("seconds", {})["evaluation"] = time.perf_counter() - self._started
+        self.seconds["evaluation"] = time.perf_counter() - self._started
         self.metrics = {s: {m: {k: _plain(v) for k, v in vals.items() if k != "confusion"} for m, vals in modes.items()}
                         for s, modes in pl_module.results.items()}
         if not trainer.is_global_zero:  # metrics are synced; under DDP one process writes them
             return
         self.output_dir.mkdir(parents=True, exist_ok=True)
         examples = self._examples(trainer, pl_module)
-        payload = {"metrics": self.metrics, "examples": examples, **self.context}
+        payload = {"metrics": self.metrics, "examples": examples, **self._context(trainer, pl_module)}
         write_json_atomic(self.output_dir / RESULTS_FILE, payload, default=str)
-        images = {f"confusion/{s}/{m}": self._confusion_png(s, m, vals["confusion"])
+        images = {f"confusion/{s}/{m}": confusion_matrix_figure(
+                      self.output_dir / "figures" / f"confusion_{s}_{m}.png", vals["confusion"], VOCABULARY,
+                      f"{s} ({m}): frame-wise confusion, row-normalised")
                   for s, modes in pl_module.results.items() for m, vals in modes.items()}
         images["sentence_accuracy"] = self._summary_png()
         print(self.table())
@@ -62,6 +84,23 @@ class StudyReport(L.Callback):
 
                 logger.experiment.log({k: wandb.Image(str(p)) for k, p in images.items()})
                 logger.log_table("examples", columns=list(examples[0]), data=[list(e.values()) for e in examples])
+
+    def _context(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, Any]:
+        """What the run was: config, datasets, provenance, per-phase times, size, resume."""
+        datamodule = trainer.datamodule
+        specs = getattr(datamodule, "specs", {})
+        data_seconds = getattr(datamodule, "seconds", {})
+        return {
+            "config": self.run_config,
+            "datasets": {split: str(path) for split, path in datamodule.split_paths().items()} if specs else {},
+            "provenance": provenance(spec.renderer for spec in specs.values()),
+            "seconds": {"data": data_seconds.get("generation"), "features": data_seconds.get("features"), **self.seconds},
+            "resumed_from": self.resumed_from,
+            "evaluated_checkpoint": self.evaluated_checkpoint,
+            "parameters": parameter_counts(pl_module),
+            "epochs_trained": trainer.current_epoch if self._fitted else None,
+            "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+        }
 
     def table(self) -> str:
         """Plain-text table: one row per set and language mode."""
@@ -74,7 +113,7 @@ class StudyReport(L.Callback):
     def _examples(self, trainer: L.Trainer, pl_module: L.LightningModule) -> list[dict[str, Any]]:
         """True vs free-running predicted sentences for the first episodes of each set."""
         rows = []
-        names = getattr(trainer.datamodule, "test_set_names", None) or pl_module.test_set_names
+        names = pl_module.test_loader_names
         was_training = pl_module.training
         pl_module.eval()
         for name, loader in zip(names, trainer.test_dataloaders):
@@ -89,24 +128,6 @@ class StudyReport(L.Callback):
                 rows.append({"set": name, "true": truth, "predicted": said, "correct": truth == said})
         pl_module.train(was_training)
         return rows
-
-    def _confusion_png(self, set_name: str, mode: str, confusion: torch.Tensor) -> Path:
-        path = self.output_dir / "figures" / f"confusion_{set_name}_{mode}.png"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        counts = confusion.float()
-        rates = counts / counts.sum(dim=1, keepdim=True).clamp(min=1)
-        fig, ax = plt.subplots(figsize=(8, 7))
-        im = ax.imshow(rates.numpy(), cmap="viridis", vmin=0, vmax=1)
-        ax.set_xticks(range(len(VOCABULARY)), VOCABULARY, rotation=90, fontsize=7)
-        ax.set_yticks(range(len(VOCABULARY)), VOCABULARY, fontsize=7)
-        ax.set_xlabel("predicted word")
-        ax.set_ylabel("target word")
-        ax.set_title(f"{set_name} ({mode}): frame-wise confusion, row-normalised")
-        fig.colorbar(im, ax=ax, fraction=0.046)
-        fig.tight_layout()
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        return path
 
     def _summary_png(self) -> Path:
         labels = [f"{s}\n{m}" for s, modes in self.metrics.items() for m in modes]

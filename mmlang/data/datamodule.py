@@ -6,6 +6,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import time
+
 import lightning as L
 import torch
 from tensordict import TensorDict
@@ -14,7 +16,7 @@ from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
-from mmlang.data.storage import SplitSpec, load_split, world_from_config
+from mmlang.data.storage import SplitSpec, load_split, rendered_by, world_from_config
 from mmlang.files import anchored
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH
 
@@ -63,6 +65,10 @@ class StudyDataModule(L.LightningDataModule):
         test_sets: which of the four shared test sets to evaluate on.
         batch_size, num_workers, pin_memory: the loaders' settings.
         generation_workers: simulator processes for missing splits (the bytes do not depend on it).
+        renderer: whose pixels to read: null for this machine's renderer (generating what is
+            missing), or a renderer kind or identity (``lavapipe``, ``lavapipe vulkan 1.4.305``)
+            whose splits are on disk (``mmlang.data.storage.rendered_by``): data made on another
+            machine are read without starting a Vulkan device.
         max_frames: frames per episode slot (longer episodes are retried).
         verify: check every episode's checksum when a split is loaded.
         report_training_sets: also evaluate train and val in the test loop (as ``train_final``
@@ -79,7 +85,7 @@ class StudyDataModule(L.LightningDataModule):
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int,
                  root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
                  generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
-                 samples_per_epoch: int | None, keys: Sequence[str] = (),
+                 samples_per_epoch: int | None, renderer: str | None, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -102,18 +108,26 @@ class StudyDataModule(L.LightningDataModule):
         self.features = dict(features or {})
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
-        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) for split, n in counts.items()}
+        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) if renderer is None
+                      else rendered_by(SplitSpec(condition, split, n, seed, world, max_frames, renderer), renderer, self.root)
+                      for split, n in counts.items()}
         self.data: dict[str, TensorDict] = {}
+        #: Wall time of ``prepare_data``'s phases (summed over calls): generating missing splits, caching features.
+        self.seconds = {"generation": 0.0, "features": 0.0}
 
     def split_paths(self) -> dict[str, Path]:
         return {split: spec.directory(self.root) for split, spec in self.specs.items()}
 
     def prepare_data(self) -> None:
         """Generate whatever split is missing, then cache its features (both resume)."""
+        start = time.perf_counter()
         generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers)
+        generated = time.perf_counter()
         for spec in self.specs.values():
             for extractor in self.features.values():
                 compute_features(spec.directory(self.root), extractor)
+        self.seconds["generation"] += generated - start
+        self.seconds["features"] += time.perf_counter() - generated
 
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():

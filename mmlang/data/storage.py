@@ -95,6 +95,34 @@ class SplitSpec:
         return self.n_episodes * (self.max_frames * per_frame + 64)
 
 
+def rendered_by(spec: SplitSpec, wanted: str, root: str | Path) -> SplitSpec:
+    """``spec`` for the pixels of the renderer ``wanted``, without starting a Vulkan device:
+    ``wanted`` is a renderer identity (``lavapipe vulkan 1.4.305``), taken as it is, or a kind
+    (``lavapipe``, ``nvidia``, ``swiftshader``), resolved to the one identity of that kind whose
+    split of this content is on disk under ``root`` (so a GPU node can read data a CPU machine
+    made). A kind with no such split, or with several, is refused, naming what is there."""
+    if " " in wanted:
+        return dataclasses.replace(spec, renderer=wanted)
+    group = spec.directory(root).parent
+    same_content = {k: v for k, v in spec.identity().items() if k != "renderer"}
+    found = set()
+    for spec_file in group.glob(f"{spec.split}-*/{SPEC_FILE}"):
+        try:
+            identity = json.loads(spec_file.read_text())
+        except (OSError, ValueError):
+            continue
+        if {k: v for k, v in identity.items() if k != "renderer"} == json.loads(json.dumps(same_content)):
+            found.add(identity["renderer"])
+    matching = sorted(r for r in found if r.split(" ", 1)[0] == wanted)
+    if len(matching) != 1:
+        there = ", ".join(sorted(found)) or "none"
+        raise DatasetError(
+            f"data.renderer={wanted!r}: {'no' if not matching else 'several'} {spec.split} splits of this content "
+            f"rendered by {wanted} under {group} (renderers there: {there}); name a full identity "
+            "(data.renderer='<kind> vulkan <version>'), or null for this machine's renderer (generating if missing)")
+    return dataclasses.replace(spec, renderer=matching[0])
+
+
 def world_from_config(width: int, height: int, **camera: Any) -> WorldConfig:
     """The default world with the camera resolution (and any camera fields) overridden."""
     return WorldConfig(camera=CameraConfig(width=width, height=height, **camera))

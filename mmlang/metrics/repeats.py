@@ -26,7 +26,7 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
-                             "model.encoders.vision.backbone.crop": None}
+                             "model.encoders.vision.backbone.crop": None, "data.renderer": None}
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json
 #: with the old value is read as having the new one, which names the same code.
 RENAMED_VALUES: dict[str, dict[str, str]] = {"model._target_": {"mmlang.models.FusionLSTM": "mmlang.models.FusionNetwork"}}

@@ -100,7 +100,9 @@ class LanguageLearner(L.LightningModule):
         #: each validation/test epoch, so callbacks read it in ``on_validation_end``/``on_test_end``.
         self.results: dict[str, dict[str, dict[str, Tensor]]] = {}
         self._metrics: dict[tuple[str, str], LanguageMetrics] = {}
-        self._test_names: list[str] = []
+        #: The test dataloaders' names, in order, resolved once per test run (``on_test_start``):
+        #: the model's ``test_set_names`` if given, else the DataModule's.
+        self.test_loader_names: list[str] = []
 
     def epoch_metrics(self) -> list[str]:
         """Names of the metrics logged once per epoch: what ``monitor`` (the LR scheduler's and
@@ -215,10 +217,10 @@ class LanguageLearner(L.LightningModule):
                 f"{n_loaders} test dataloaders need as many names: set DataModule.test_set_names "
                 f"or FusionNetwork(test_set_names=...) (got {names})"
             )
-        self._test_names = list(names)
+        self.test_loader_names = list(names)
 
     def test_step(self, batch: Batch, batch_idx: int, dataloader_idx: int = 0) -> None:
-        self._evaluate(batch, self._test_names[dataloader_idx], self.test_modes)
+        self._evaluate(batch, self.test_loader_names[dataloader_idx], self.test_modes)
 
     def on_test_epoch_end(self) -> None:
         self._finish_evaluation(log_interactions=True)
@@ -267,6 +269,12 @@ class LanguageLearner(L.LightningModule):
                 if value.ndim == 0 and (log_interactions or not name.startswith("interaction_acc/")):
                     self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False, prog_bar=name == "sentence_acc")
         self._metrics.clear()
+
+
+def parameter_counts(module: nn.Module) -> dict[str, int]:
+    """``{"trainable", "total"}`` parameter counts (a frozen backbone is in total only)."""
+    return {"trainable": sum(p.numel() for p in module.parameters() if p.requires_grad),
+            "total": sum(p.numel() for p in module.parameters())}
 
 
 class FusionNetwork(LanguageLearner):

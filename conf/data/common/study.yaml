@@ -17,6 +17,10 @@ pin_memory: false
 max_frames: 40
 # Check every episode's checksum on load (about a second per thousand episodes at 128x72).
 verify: true
+# Whose pixels: null for this machine's renderer (missing splits are generated), or a renderer
+# kind or identity whose splits are on disk, e.g. data.renderer=lavapipe on a GPU node reading
+# data a CPU machine made (no Vulkan device is started to read them).
+renderer: null
 # Simulator processes for generation (with lavapipe, one renderer thread each: see README).
 generation_workers: 2
 condition:

@@ -1,0 +1,72 @@
+"""Where a result came from: the code (git commit, and whether the tree had uncommitted
+changes), the library versions, the renderer of its pixels and the machine it ran on.
+
+Stored in every results.json, so a number in a table can be traced to the code and hardware
+that made it (``tools/make_table.py`` lists the commits of a table's runs).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+from collections.abc import Iterable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from mmlang.files import PROJECT_ROOT
+
+#: The libraries whose versions decide a result (the rest of the stack is pinned through them).
+LIBRARIES = ("mmlang", "torch", "lightning", "torchrl", "tensordict", "sapien", "timm")
+
+
+def git_state(root: Path = PROJECT_ROOT) -> dict[str, Any]:
+    """``{"commit", "dirty"}`` of the checkout at ``root``; both None outside a git checkout
+    (an installed wheel, a copied tree) or without git."""
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=30, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=30, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit, "dirty": bool(status.strip())}
+
+
+def library_versions(names: Iterable[str] = LIBRARIES) -> dict[str, str | None]:
+    """Installed versions (None for a library that is not installed)."""
+    versions: dict[str, str | None] = {}
+    for name in names:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return versions
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else what ``platform`` says)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine() -> dict[str, Any]:
+    """The hardware a run used: CPU model and the cores this process may use, GPUs."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    gpus = [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())] if torch.cuda.is_available() else []
+    return {"host": platform.node(), "cpu": cpu_model(), "cpu_cores": cores, "gpus": gpus, "gpu_count": len(gpus),
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def provenance(renderers: Iterable[str]) -> dict[str, Any]:
+    """Everything above, with the renderers that made the run's pixels (from its datasets'
+    specs: naming them never starts a Vulkan device)."""
+    return {**git_state(), "versions": library_versions(), "renderers": sorted(set(renderers)), "machine": machine()}
