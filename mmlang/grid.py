@@ -21,8 +21,8 @@ from omegaconf import DictConfig
 from mmlang.callbacks.report import RESULTS_FILE
 from mmlang.data.conditions import TRAIN, VAL
 from mmlang.files import anchored, read_json, write_atomic
-from mmlang.metrics.repeats import differing_keys
-from mmlang.metrics.study_table import uses_joints
+from mmlang.reporting.repeats import differing_keys
+from mmlang.reporting.study_table import uses_joints
 from mmlang.training import ConfigError, resolved_config
 
 log = logging.getLogger(__name__)

@@ -26,8 +26,8 @@ from mmlang.callbacks import ConfigInCheckpoint, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.files import PROJECT_ROOT
 from mmlang.keys import TARGET_KEYS
-from mmlang.metrics.repeats import config_differences
 from mmlang.models import LanguageLearner
+from mmlang.reporting.repeats import config_differences
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ from torch import Tensor
 from helpers import CONF, ROOT, compose_run, composed
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
-from mmlang.metrics.architecture_table import CONDITIONS, build_architecture_table
+from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.models import LanguageLearner, SlotModularNetwork
 from mmlang.training import run
 

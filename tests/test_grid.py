@@ -19,8 +19,8 @@ from omegaconf import DictConfig, OmegaConf
 from helpers import CONF, ROOT, compose_run, composed, run_cli
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
-from mmlang.metrics.repeats import differing_keys
-from mmlang.metrics.study_table import MISSING, STUDY_CONDITIONS, build_table
+from mmlang.reporting.repeats import differing_keys
+from mmlang.reporting.study_table import MISSING, STUDY_CONDITIONS, build_table
 from mmlang.training import resolved_config
 
 GRID = sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml"))

@@ -16,7 +16,7 @@ import torchvision
 from torch import nn
 
 from helpers import CONF, PLUGINS, ROOT, compose_run, composed
-from mmlang.metrics.repeats import load_runs, summarize
+from mmlang.reporting.repeats import load_runs, summarize
 from mmlang.training import ConfigError, run
 
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))

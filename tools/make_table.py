@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import argparse
 
-from mmlang.metrics.architecture_table import build_architecture_table
-from mmlang.metrics.study_table import build_table
+from mmlang.reporting.architecture_table import build_architecture_table
+from mmlang.reporting.study_table import build_table
 
 
 def main() -> None:

@@ -15,7 +15,7 @@ import dataclasses
 import json
 from pathlib import Path
 
-from mmlang.metrics.repeats import load_runs, markdown_table, plot_summary, summarize
+from mmlang.reporting.repeats import load_runs, markdown_table, plot_summary, summarize
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ set's per-slot accuracy (which word fails); plus two figures: generalization wit
 joints, and generalization per held-out interaction.
 
 Only runs of one grid are tabulated together: their configs may differ in the condition, the
-joint input, the seed and where they ran, nothing else (``mmlang.metrics.repeats``).
+joint input, the seed and where they ran, nothing else (``mmlang.reporting.repeats``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from mmlang.language import SLOTS
-from mmlang.metrics.repeats import Spread, differing_keys, load_runs, summarize
+from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The language mode the study reports (the network's own words fed back).

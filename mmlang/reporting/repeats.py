@@ -1,4 +1,4 @@
-"""Metrics over repeated runs: mean and standard deviation per set and language mode, as the
+"""Repeated runs summarised: mean and standard deviation per set and language mode, as the
 study reports each condition (three runs, mean and std). Runs are read from their
 ``results.json``; only runs of the same experiment (configs equal but for the seed and where
 they write) are summarised together."""

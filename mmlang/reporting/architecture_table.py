@@ -19,8 +19,8 @@ from typing import Any
 from scipy import stats
 
 from mmlang.language import SLOTS
-from mmlang.metrics.repeats import Spread, differing_keys, load_runs, normalized_config
-from mmlang.metrics.study_table import CONDITION_KEYS, GENERALIZATION, MODE, condition_label, result_files, visibility
+from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, condition_label, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
 #: The study's network: the baseline every architecture is tested against.

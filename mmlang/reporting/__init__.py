@@ -1,0 +1,12 @@
+"""Reporting: the tables and figures built from finished runs' results.json, never from a
+training process.
+
+- ``repeats``: one experiment's repeated runs (seeds): which runs are repeats of one another,
+  and their mean and standard deviation per set and language mode (tools/summarize_runs.py).
+- ``study_table``: the study's grid as its table (tools/make_table.py).
+- ``architecture_table``: the architecture comparison against the study's LSTM
+  (tools/make_table.py --architectures).
+
+What a run measures is ``mmlang.metrics``; the study's condition names are
+``mmlang.data.conditions``.
+"""
