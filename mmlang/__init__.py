@@ -8,3 +8,14 @@ __version__ = "0.1.0"
 
 # ``${mmlang.root:}`` in the configs: the project's root, where relative paths are anchored.
 OmegaConf.register_new_resolver("mmlang.root", lambda: str(PROJECT_ROOT), replace=True)
+
+
+def _sweep(name: str) -> str:
+    from mmlang.data.conditions import sweep_experiments
+
+    return sweep_experiments(name)
+
+
+# ``${mmlang.sweep:grid}`` in the sweep configs: the experiments a sweep runs, from the study's
+# naming scheme (mmlang.data.conditions). Hydra's sweeper resolves it when it is instantiated.
+OmegaConf.register_new_resolver("mmlang.sweep", _sweep, replace=True)

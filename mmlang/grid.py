@@ -19,16 +19,13 @@ from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig
 
 from mmlang.callbacks.report import RESULTS_FILE
-from mmlang.data.conditions import TRAIN, VAL
+from mmlang.data.conditions import NO_JOINTS_PREFIX, TRAIN, VAL
 from mmlang.files import anchored, read_json, write_atomic
 from mmlang.reporting.repeats import differing_keys
 from mmlang.reporting.study_table import uses_joints
 from mmlang.training import ConfigError, resolved_config
 
 log = logging.getLogger(__name__)
-
-#: Prefix of the grid's experiments without joint input (``nojoints_v1_c1_o4_a2``).
-NO_JOINTS_PREFIX = "nojoints_"
 
 
 def grid_name(config: dict[str, Any]) -> str:

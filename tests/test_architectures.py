@@ -16,10 +16,11 @@ from tensordict import TensorDict
 from torch import Tensor
 
 from helpers import CONF, ROOT, compose_run, composed
+from mmlang.data.conditions import COMPARISON_CONDITIONS
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
-from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.models import LanguageLearner, SlotModularNetwork
+from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.training import run
 
 #: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
@@ -165,7 +166,8 @@ def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -
     params = cfg.hydra.sweeper.params
     swept = {a.strip() for a in params.arch.split(",")}
     assert swept == {p.stem for p in (CONF / "arch").glob("*.yaml")} - {"lstm"}
-    assert {e.strip().removeprefix("grid/") for e in params.experiment.split(",")} == set(CONDITIONS)
+    assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(COMPARISON_CONDITIONS)
+    assert set(COMPARISON_CONDITIONS) == set(CONDITIONS)  # the table's columns, in study order
     assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
 
 

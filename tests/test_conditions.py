@@ -1,37 +1,42 @@
-"""The condition layer: shipped configs, validation, balanced seeded splits, the leave-out guarantee."""
+"""The condition layer: the study's naming scheme and the config files written from it, shipped
+configs, validation, balanced seeded splits, the leave-out guarantee."""
 
 from __future__ import annotations
 
 import json
+import runpy
 
 import pytest
 from hydra.utils import instantiate
 
-from helpers import CONF, composed
+from helpers import CONF, ROOT, composed
 from mmlang.data.conditions import (
+    COMPARISON_CONDITIONS,
+    GRID_EXPERIMENTS,
+    NO_JOINTS_CONDITIONS,
     SPLITS,
     TEST_CONSTANT_V1,
     TEST_CONSTANT_V2,
     TEST_GENERALIZATION_V1,
     TEST_GENERALIZATION_V2,
     TEST_SPLITS,
+    STUDY_CONDITIONS,
+    SWEEPS,
     TRAINING_SPLITS,
     Condition,
+    ConditionName,
     EpisodeSpec,
     HeldOutLeakError,
     assert_no_held_out,
+    condition_label,
     episode_seed,
+    in_study_order,
     plan_split,
     split_counts,
+    sweep_experiments,
 )
 from mmlang.language import COLOUR_WORDS, WORD_ID, Interaction
 
-STUDY_CONDITIONS = sorted(
-    f"v{v}_{table}_a{a}"
-    for v in (1, 2)
-    for table in ("c1_o4", "c1_o9_notx", "c1_o9_x", "c6_o4", "c6_o9_notx")
-    for a in (2, 4)
-)
 HELD_OUT = (
     Interaction("pushed left", "yellow", "banana"),
     Interaction("pushed left", "white", "football"),
@@ -70,8 +75,53 @@ def small(**changes) -> dict:
     return kwargs | changes
 
 
-def test_shipped_conditions_are_exactly_the_study_ones():
-    assert sorted(p.stem for p in (CONF / "data").glob("*.yaml")) == STUDY_CONDITIONS
+def test_the_naming_scheme_names_the_study_s_conditions_and_experiments():
+    """20 conditions: V1/V2 x C1/C6 x O4-X/O9-notX/O9-X x A2/A4 but C6-O9-X (with six colours per
+    object none is exclusive), in table order; the V1 ones also without joints; labels as the
+    study writes them."""
+    assert len(STUDY_CONDITIONS) == len(set(STUDY_CONDITIONS)) == 20
+    assert STUDY_CONDITIONS[:6] == ("v1_c1_o4_a2", "v1_c1_o4_a4", "v1_c1_o9_notx_a2", "v1_c1_o9_notx_a4",
+                                    "v1_c1_o9_x_a2", "v1_c1_o9_x_a4")
+    assert STUDY_CONDITIONS[-1] == "v2_c6_o9_notx_a4" and not any("_c6_o9_x_" in c for c in STUDY_CONDITIONS)
+    assert NO_JOINTS_CONDITIONS == tuple(c for c in STUDY_CONDITIONS if c.startswith("v1_"))
+    assert GRID_EXPERIMENTS == STUDY_CONDITIONS + tuple(f"nojoints_{c}" for c in NO_JOINTS_CONDITIONS)
+    assert [condition_label(c) for c in ("v1_c1_o4_a4", "v1_c6_o4_a4", "v2_c1_o9_notx_a2", "v1_c1_o9_x_a4")] == \
+        ["V1 C1 O4-X A4", "V1 C6 O4 A4", "V2 C1 O9-notX A2", "V1 C1 O9-X A4"]
+    for name in STUDY_CONDITIONS:
+        c = ConditionName.parse(name)
+        assert c.name == name and c.in_study and c.visible_objects == int(name[1])
+    assert not ConditionName.parse("v1_c6_o9_x_a4").in_study
+    for bad in ("v3_c1_o4_a2", "v1_c1_o4", "nojoints_v1_c1_o4_a2", "v1_c1_o9_a4"):
+        with pytest.raises(ValueError, match="is not a condition name"):
+            ConditionName.parse(bad)
+
+
+def test_the_comparison_s_conditions_are_study_conditions_in_their_own_run_order():
+    assert set(COMPARISON_CONDITIONS) <= set(STUDY_CONDITIONS) and len(set(COMPARISON_CONDITIONS)) == 6
+    assert in_study_order(COMPARISON_CONDITIONS) == ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
+                                                     "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
+    assert sweep_experiments("comparison").split(",") == [f"grid/{c}" for c in COMPARISON_CONDITIONS]
+    assert set(SWEEPS) == {"grid", "comparison"}
+    with pytest.raises(ValueError, match="unknown sweep 'grids'"):
+        sweep_experiments("grids")
+    with pytest.raises(ValueError, match="not study conditions: v1_c6_o9_x_a4"):
+        in_study_order(["v1_c1_o4_a4", "v1_c6_o9_x_a4"])
+
+
+def test_condition_config_files_are_the_ones_the_naming_scheme_writes():
+    """conf/data/<condition>.yaml and conf/experiment/grid/<experiment>.yaml must stay files for
+    Hydra; they are exactly what tools/condition_configs.py writes from the naming scheme."""
+    tool = runpy.run_path(str(ROOT / "tools" / "condition_configs.py"))
+    missing, differing, extra = tool["differences"]()
+    problems = [f"{kind}: {p.relative_to(ROOT)}" for kind, paths in
+                (("missing", missing), ("differs", differing), ("extra", extra)) for p in paths]
+    assert not problems, "run `python tools/condition_configs.py` (or fix mmlang/data/conditions.py): " + \
+        "; ".join(problems)
+    assert sorted(p.stem for p in (CONF / "data").glob("*.yaml")) == sorted(STUDY_CONDITIONS)
+    assert sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml")) == sorted(GRID_EXPERIMENTS)
+    text = tool["grid_experiment"]("nojoints_v1_c6_o4_a2")
+    assert "override /data: v1_c6_o4_a2" in text and "experiment_name: nojoints_v1_c6_o4_a2" in text
+    assert "joints: null" in text and "joints: null" not in tool["grid_experiment"]("v1_c6_o4_a2")
 
 
 def test_every_shipped_condition_composes_and_instantiates(data_configs, conditions):

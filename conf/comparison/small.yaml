@@ -22,13 +22,8 @@ hydra:
     subdir: ${grid.run}
   sweeper:
     # Architecture-major, then condition, then seed: an architecture's runs finish together.
+    # The conditions: mmlang.data.conditions.COMPARISON_CONDITIONS, in that order.
     params:
       arch: slots_prior,slots,slots_mdl,spatial_attention,encoder_decoder,gru,transformer
-      experiment: >-
-        grid/v1_c1_o4_a4,
-        grid/v2_c6_o4_a4,
-        grid/v1_c1_o9_notx_a4,
-        grid/v1_c6_o4_a4,
-        grid/v1_c1_o9_x_a4,
-        grid/v2_c1_o9_notx_a4
+      experiment: ${mmlang.sweep:comparison}
       seed: 0,1,2

@@ -23,37 +23,9 @@ hydra:
     subdir: ${grid.run}
   sweeper:
     # Experiment-major: a condition's three seeds run one after another. Overrides on the
-    # command line (experiment=..., seed=...) replace these lists.
+    # command line (experiment=..., seed=...) replace these lists. The experiments are the
+    # study's naming scheme's (mmlang.data.conditions.GRID_EXPERIMENTS: the 20 conditions with
+    # joints, then the 10 V1 ones without), resolved when Hydra's sweeper starts.
     params:
-      experiment: >-
-        grid/v1_c1_o4_a2,
-        grid/v1_c1_o4_a4,
-        grid/v1_c1_o9_notx_a2,
-        grid/v1_c1_o9_notx_a4,
-        grid/v1_c1_o9_x_a2,
-        grid/v1_c1_o9_x_a4,
-        grid/v1_c6_o4_a2,
-        grid/v1_c6_o4_a4,
-        grid/v1_c6_o9_notx_a2,
-        grid/v1_c6_o9_notx_a4,
-        grid/v2_c1_o4_a2,
-        grid/v2_c1_o4_a4,
-        grid/v2_c1_o9_notx_a2,
-        grid/v2_c1_o9_notx_a4,
-        grid/v2_c1_o9_x_a2,
-        grid/v2_c1_o9_x_a4,
-        grid/v2_c6_o4_a2,
-        grid/v2_c6_o4_a4,
-        grid/v2_c6_o9_notx_a2,
-        grid/v2_c6_o9_notx_a4,
-        grid/nojoints_v1_c1_o4_a2,
-        grid/nojoints_v1_c1_o4_a4,
-        grid/nojoints_v1_c1_o9_notx_a2,
-        grid/nojoints_v1_c1_o9_notx_a4,
-        grid/nojoints_v1_c1_o9_x_a2,
-        grid/nojoints_v1_c1_o9_x_a4,
-        grid/nojoints_v1_c6_o4_a2,
-        grid/nojoints_v1_c6_o4_a4,
-        grid/nojoints_v1_c6_o9_notx_a2,
-        grid/nojoints_v1_c6_o9_notx_a4
+      experiment: ${mmlang.sweep:grid}
       seed: 0,1,2

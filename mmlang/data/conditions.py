@@ -6,6 +6,14 @@ that an impossible condition fails before any simulator time is spent. `plan_spl
 condition into a list of `EpisodeSpec`s: which interaction (and distractor) each episode shows
 and the seed of its randomness. Every spec depends only on (condition, seed, split, index), so
 rendering the same plan with any number of workers, or a longer plan, repeats the same episodes.
+
+The study's naming scheme is defined here once: its knobs (V1/V2, C1/C6, O4/O9-notX/O9-X,
+A2/A4), the condition names built from them and their labels, the study's 20 conditions, the
+grid's 30 experiments (the V1 conditions also run without joints, ``nojoints_<name>``) and the
+architecture comparison's conditions. The tables (``mmlang.reporting``) and the sweeps
+(``${mmlang.sweep:grid}`` in conf/grid/small.yaml) read them from here; conf/data/<name>.yaml
+and conf/experiment/grid/<name>.yaml are written from them by tools/condition_configs.py and
+checked against them by tests/test_conditions.py.
 """
 
 from __future__ import annotations
@@ -256,3 +264,117 @@ def split_counts(specs: Iterable[EpisodeSpec]) -> dict[str, int]:
     """Episodes per interaction sentence, in id order: for metadata and dataset cards."""
     counts = Counter(s.interaction for s in specs)
     return {i.sentence: counts[i] for i in sorted(counts, key=_by_ids)}
+
+
+# --------------------------------------------------------------------------- the study's names
+
+#: The study's knobs, each ``code in condition names -> label in tables``, in the study's (and
+#: its table's) order. A condition is named ``<visibility>_<colours>_<objects>_<actions>``,
+#: e.g. ``v2_c6_o9_notx_a4``, and labelled ``V2 C6 O9-notX A4``.
+VISIBILITIES: dict[str, str] = {"v1": "V1", "v2": "V2"}  # visible objects: the acted-on one, plus a distractor
+COLOUR_TABLES: dict[str, str] = {"c1": "C1", "c6": "C6"}  # colours per object
+OBJECT_SETS: dict[str, str] = {"o4": "O4-X", "o9_notx": "O9-notX", "o9_x": "O9-X"}  # objects; X: test colours exclusive
+ACTION_SETS: dict[str, str] = {"a2": "A2", "a4": "A4"}
+#: Prefix of a grid experiment without joint input: ``nojoints_v1_c1_o4_a2``.
+NO_JOINTS_PREFIX = "nojoints_"
+#: The visibilities whose conditions the study also runs without joints (its ablation).
+NO_JOINTS_VISIBILITIES: tuple[str, ...] = ("v1",)
+
+
+@dataclass(frozen=True)
+class ConditionName:
+    """One condition's knob codes; ``ConditionName.parse(name)`` reads a name back."""
+
+    visibility: str
+    colours: str
+    objects: str
+    actions: str
+
+    def __post_init__(self) -> None:
+        for knob, codes in (("visibility", VISIBILITIES), ("colours", COLOUR_TABLES),
+                            ("objects", OBJECT_SETS), ("actions", ACTION_SETS)):
+            if getattr(self, knob) not in codes:
+                raise ValueError(f"unknown {knob} code {getattr(self, knob)!r}; codes: {', '.join(codes)}")
+
+    @classmethod
+    def parse(cls, name: str) -> ConditionName:
+        """The codes of a condition name (``nojoints_`` excluded); ValueError if it is not one."""
+        parts = str(name).split("_")
+        if len(parts) >= 4:
+            try:
+                return cls(parts[0], parts[1], "_".join(parts[2:-1]), parts[-1])
+            except ValueError:
+                pass
+        raise ValueError(f"{name!r} is not a condition name <visibility>_<colours>_<objects>_<actions> "
+                         f"({'|'.join(VISIBILITIES)}, {'|'.join(COLOUR_TABLES)}, {'|'.join(OBJECT_SETS)}, "
+                         f"{'|'.join(ACTION_SETS)}), e.g. v1_c1_o9_notx_a4")
+
+    @property
+    def name(self) -> str:
+        return f"{self.visibility}_{self.colours}_{self.objects}_{self.actions}"
+
+    @property
+    def label(self) -> str:
+        """The study's codes: ``V1 C1 O9-X A4``; ``V1 C6 O4 A4`` (under C6 the four objects
+        share their colours, so O4 is not exclusive)."""
+        return f"{VISIBILITIES[self.visibility]} {COLOUR_TABLES[self.colours]} {self.objects_label} {ACTION_SETS[self.actions]}"
+
+    @property
+    def objects_label(self) -> str:
+        label = OBJECT_SETS[self.objects]
+        return label.removesuffix("-X") if self.colours == "c6" and self.objects == "o4" else label
+
+    @property
+    def colour_table(self) -> str:
+        """The colour table's config (``conf/data/colours/<colour_table>.yaml``)."""
+        return f"{self.colours}_{self.objects}"
+
+    @property
+    def visible_objects(self) -> int:
+        return int(self.visibility.removeprefix("v"))
+
+    @property
+    def in_study(self) -> bool:
+        """C6-O9-X is not part of the study: with six colours per object none is exclusive."""
+        return not (self.colours == "c6" and self.objects == "o9_x")
+
+
+#: The study's 20 conditions (``conf/data/<name>.yaml``), in table order: visibility, colour
+#: table, object set, actions.
+STUDY_CONDITIONS: tuple[str, ...] = tuple(
+    c.name for v in VISIBILITIES for t in COLOUR_TABLES for o in OBJECT_SETS for a in ACTION_SETS
+    if (c := ConditionName(v, t, o, a)).in_study)
+#: The conditions the study also runs without joints (``nojoints_<name>``), in table order.
+NO_JOINTS_CONDITIONS: tuple[str, ...] = tuple(
+    c for c in STUDY_CONDITIONS if ConditionName.parse(c).visibility in NO_JOINTS_VISIBILITIES)
+#: The grid's 30 experiments (``conf/experiment/grid/<name>.yaml``), in sweep order: every
+#: condition with joints, then the no-joints twins.
+GRID_EXPERIMENTS: tuple[str, ...] = STUDY_CONDITIONS + tuple(NO_JOINTS_PREFIX + c for c in NO_JOINTS_CONDITIONS)
+#: The architecture comparison's conditions (where the study's LSTM fails), in sweep order:
+#: conf/comparison/small.yaml runs them in this order, its table shows them in study order.
+COMPARISON_CONDITIONS: tuple[str, ...] = ("v1_c1_o4_a4", "v2_c6_o4_a4", "v1_c1_o9_notx_a4", "v1_c6_o4_a4",
+                                          "v1_c1_o9_x_a4", "v2_c1_o9_notx_a4")
+#: What ``${mmlang.sweep:<name>}`` lists (conf/grid/small.yaml, conf/comparison/small.yaml).
+SWEEPS: dict[str, tuple[str, ...]] = {"grid": GRID_EXPERIMENTS, "comparison": COMPARISON_CONDITIONS}
+
+
+def condition_label(name: str) -> str:
+    """The study's label of a condition name: ``V1 C1 O9-X A4``, ``V1 C6 O4 A4``."""
+    return ConditionName.parse(name).label
+
+
+def in_study_order(names: Iterable[str]) -> tuple[str, ...]:
+    """``names`` (study conditions) in the study's table order."""
+    names = tuple(names)
+    unknown = [n for n in names if n not in STUDY_CONDITIONS]
+    if unknown:
+        raise ValueError(f"not study conditions: {', '.join(unknown)}")
+    return tuple(sorted(names, key=STUDY_CONDITIONS.index))
+
+
+def sweep_experiments(sweep: str) -> str:
+    """A sweep's ``experiment`` list as Hydra's sweeper reads it: ``grid/<name>,grid/<name>,...``.
+    The ``${mmlang.sweep:<sweep>}`` resolver (registered by ``import mmlang``)."""
+    if sweep not in SWEEPS:
+        raise ValueError(f"unknown sweep {sweep!r}; sweeps: {', '.join(SWEEPS)}")
+    return ",".join(f"grid/{name}" for name in SWEEPS[sweep])

@@ -18,15 +18,17 @@ from typing import Any
 
 from scipy import stats
 
+from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, condition_label, result_files, visibility
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
 #: The study's network: the baseline every architecture is tested against.
 BASELINE = "lstm"
-#: The comparison's conditions, in the table's column order (conf/comparison/small.yaml).
-CONDITIONS = ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4", "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
+#: The comparison's conditions (those conf/comparison/small.yaml sweeps), in the table's column
+#: order: the study's.
+CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
 SIGNIFICANCE = 0.05
 #: Besides the condition and places, runs of one architecture may differ in the architecture's label.
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")

@@ -19,18 +19,23 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mmlang.data import conditions as naming
+from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
 from mmlang.language import SLOTS
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The language mode the study reports (the network's own words fed back).
 MODE = "free_running"
-VISIBILITIES = ("v1", "v2")
-COLOUR_TABLES = ("c1", "c6")
+#: The layout, from the study's naming scheme (``mmlang.data.conditions``): blocks by
+#: visibility and colour table, columns by object set and actions.
+VISIBILITIES = tuple(naming.VISIBILITIES)
+COLOUR_TABLES = tuple(naming.COLOUR_TABLES)
 #: The object columns: (code in condition names, label). Under C1, O4 is exclusive by construction.
-OBJECT_COLUMNS = (("o4", "O4-X"), ("o9_notx", "O9-notX"), ("o9_x", "O9-X"))
+OBJECT_COLUMNS = tuple(naming.OBJECT_SETS.items())
 #: Table columns: (condition-name suffix, label), e.g. ("o9_notx_a4", "O9-notX A4").
-COLUMNS = tuple((f"{code}_{a}", f"{label} {a.upper()}") for code, label in OBJECT_COLUMNS for a in ("a2", "a4"))
+COLUMNS = tuple((f"{code}_{a}", f"{label} {a_label}") for code, label in OBJECT_COLUMNS
+                for a, a_label in naming.ACTION_SETS.items())
 #: Table rows: (label, set name; {v} is the condition's visibility: V2 rows use the V2 test sets).
 ROWS = (("train", "train_final"), ("val", "val_final"), ("constant", "test_constant_{v}"),
         ("generalization", "test_generalization_{v}"))
@@ -43,16 +48,6 @@ MISSING = "missing"
 
 TABLE_FILES = ("study_table.md", "study_table.csv", "study_table.tex", "conditions.md")
 FIGURE_FILES = ("generalization_joints.png", "generalization_interactions.png")
-
-
-def in_study(colours: str, column: str) -> bool:
-    """C6-O9-X is not part of the study: with six colours per object none is exclusive."""
-    return not (colours == "c6" and column.startswith("o9_x"))
-
-
-#: The study's 20 conditions (``conf/data/<name>.yaml``), in table order.
-STUDY_CONDITIONS = tuple(f"{v}_{c}_{column}" for v in VISIBILITIES for c in COLOUR_TABLES
-                         for column, _ in COLUMNS if in_study(c, column))
 
 
 def uses_joints(config: dict[str, Any]) -> bool:
@@ -70,11 +65,13 @@ class Block:
 
     @property
     def title(self) -> str:
-        return f"{self.visibility.upper()} {self.colours.upper()}" + ("" if self.joints else ", no joints")
+        return (f"{naming.VISIBILITIES[self.visibility]} {naming.COLOUR_TABLES[self.colours]}"
+                + ("" if self.joints else ", no joints"))
 
     def condition(self, column: str) -> str | None:
         """The condition in ``column`` (a ``COLUMNS`` suffix); None where the study has none."""
-        return f"{self.visibility}_{self.colours}_{column}" if in_study(self.colours, column) else None
+        name = f"{self.visibility}_{self.colours}_{column}"
+        return name if name in STUDY_CONDITIONS else None
 
 
 @dataclass(frozen=True)
@@ -98,7 +95,8 @@ class StudyTable:
 
     def blocks(self) -> list[Block]:
         """With joints: V1/V2 x C1/C6. Without: V1 (the study's ablation), and V2 if it was run."""
-        without = [v for v in VISIBILITIES if v == "v1" or any(not j and c.startswith(v) for c, j in self.cells)]
+        without = [v for v in VISIBILITIES if v in naming.NO_JOINTS_VISIBILITIES
+                   or any(not j and visibility(c) == v for c, j in self.cells)]
         return ([Block(v, c, True) for v in VISIBILITIES for c in COLOUR_TABLES]
                 + [Block(v, c, False) for v in without for c in COLOUR_TABLES])
 
@@ -163,15 +161,17 @@ class StudyTable:
 
     def latex(self) -> str:
         """A booktabs tabular: object columns grouped over A2/A4, a rule between blocks."""
-        groups = " & ".join(rf"\multicolumn{{2}}{{c}}{{{label}}}" for _, label in OBJECT_COLUMNS)
-        lines = [r"\begin{tabular}{llcccccc}", r"\toprule", rf" & & {groups} \\",
-                 r"\cmidrule(lr){3-4} \cmidrule(lr){5-6} \cmidrule(lr){7-8}",
-                 r"block & set & A2 & A4 & A2 & A4 & A2 & A4 \\"]
+        actions, width = list(naming.ACTION_SETS.values()), len(COLUMNS) + 2
+        span = len(actions)
+        groups = " & ".join(rf"\multicolumn{{{span}}}{{c}}{{{label}}}" for _, label in OBJECT_COLUMNS)
+        rules = " ".join(rf"\cmidrule(lr){{{3 + span * i}-{2 + span * (i + 1)}}}" for i in range(len(OBJECT_COLUMNS)))
+        lines = [rf"\begin{{tabular}}{{ll{'c' * len(COLUMNS)}}}", r"\toprule", rf" & & {groups} \\", rules,
+                 " & ".join(["block", "set", *actions * len(OBJECT_COLUMNS)]) + r" \\"]
         for row in self.rows()[1:]:
             if row[0]:
                 lines.append(r"\midrule")
             lines.append(" & ".join(map(_latex, row)) + r" \\")
-        lines += [r"\bottomrule", *(rf"\multicolumn{{8}}{{l}}{{\footnotesize {_latex(n)}}} \\" for n in self.notes()),
+        lines += [r"\bottomrule", *(rf"\multicolumn{{{width}}}{{l}}{{\footnotesize {_latex(n)}}} \\" for n in self.notes()),
                   r"\end{tabular}"]
         return "\n".join(lines) + "\n"
 
@@ -215,17 +215,9 @@ class StudyTable:
         return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
 
 
-def condition_label(condition: str) -> str:
-    """The study's codes for a condition name: ``V1 C1 O9-X A4``, ``V1 C6 O4 A4`` (under C6 the
-    four objects share their colours, so O4 is not exclusive)."""
-    v, c, column = condition.split("_", 2)
-    label = dict(COLUMNS)[column]
-    return f"{v.upper()} {c.upper()} " + (label.replace("O4-X", "O4") if c == "c6" else label)
-
-
 def visibility(condition: str) -> str:
     """``v1`` or ``v2``: the first code of a condition's name."""
-    return condition.split("_", 1)[0]
+    return ConditionName.parse(condition).visibility
 
 
 def result_files(paths: Iterable[str | Path]) -> list[Path]:
