@@ -201,6 +201,31 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
         build_architecture_table([tmp_path], [grid])
 
 
+def test_architecture_table_lists_the_commits_of_its_runs(tmp_path: Path) -> None:
+    """Under the table: the commits of the runs in its cells (an architecture's and the LSTM's of
+    the comparison's conditions, not the grid's other runs) with their number of runs, dirty
+    ones counted, and the runs recorded without provenance."""
+    grid, comparison, commit = tmp_path / "grid", tmp_path / "comparison", "c" * 40
+
+    def write(root: Path, condition: str, seed: str, run: dict) -> None:
+        out = root / condition / seed / "results.json"
+        out.parent.mkdir(parents=True)
+        out.write_text(json.dumps(run))
+
+    for condition in (*CONDITIONS, "nojoints_v1_c1_o4_a4"):
+        for seed_dir in sorted((ROOT / "experiments" / "results" / "small" / condition).glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run.pop("provenance", None)
+            write(grid, condition, seed_dir.name, run)
+            if condition == "v1_c1_o4_a4":
+                write(comparison, condition, seed_dir.name,
+                      run | {"config": run["config"] | {"arch": {"name": "better"}},
+                             "provenance": {"commit": commit, "dirty": seed_dir.name == "seed_1"}})
+    text = build_architecture_table([comparison], [grid]).markdown()
+    assert text.endswith("\n\nCommits the runs were made with (results.json provenance; dirty: with uncommitted "
+                         f"changes):\n\n- `{commit}`: 3 runs (1 dirty)\n- not recorded: 18 runs\n")
+
+
 def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:
     """The decoder's three words lie on each episode's last 3-2-3 frames, n/a before; what lies
     after an episode's end (padding) changes nothing; teacher forcing feeds the teacher's words."""

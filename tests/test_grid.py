@@ -216,6 +216,36 @@ def test_table_means_stds_and_layout(fabricated: Path, tmp_path: Path) -> None:
                      "| V1 C1 O4-X A2, no joints | 2 | 60.0 ± 14.1 | 50.0 ± 14.1 | 40.0 ± 14.1 | 30.0 ± 14.1 | 30.0 / 100.0 / 15.0 |"]
 
 
+def test_table_lists_the_commits_its_runs_were_made_with(fabricated: Path, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """Under the table: each commit of the runs' results.json provenance with its number of runs
+    (dirty ones counted), runs without a commit, and runs recorded without provenance; the
+    numbers themselves do not depend on it."""
+    runs = tmp_path / "runs"
+    shutil.copytree(fabricated, runs)
+    a, b = "a" * 40, "0123456789abcdef0123456789abcdef01234567"
+    provenance = {("v1_c1_o4_a2", 0): {"commit": a, "dirty": False}, ("v1_c1_o4_a2", 1): {"commit": a, "dirty": True},
+                  ("v1_c1_o4_a2", 2): {"commit": b, "dirty": False},
+                  ("nojoints_v1_c1_o4_a2", 0): {"commit": b, "dirty": None, "branch": "main"},
+                  ("v2_c6_o9_notx_a4", 0): {"commit": None, "dirty": None}}
+    for (experiment, seed), recorded in provenance.items():
+        file = runs / experiment / f"seed_{seed}" / "results.json"
+        file.write_text(json.dumps(json.loads(file.read_text()) | {"provenance": recorded}))
+    listing = ["Commits the runs were made with (results.json provenance; dirty: with uncommitted changes):", "",
+               f"- `{b}`: 2 runs (1 with unknown dirty state)", f"- `{a}`: 2 runs (1 dirty)",
+               "- commit unknown (not run from a git checkout): 1 run", "- not recorded: 1 run"]
+    table = build_table([runs])
+    assert table.rows() == build_table([fabricated]).rows()
+    markdown = table.markdown()
+    assert markdown.endswith("\n\n" + "\n".join(listing) + "\n")
+    assert markdown.index(listing[0]) > markdown.rindex("| **V1 C6, no joints** |")
+    assert build_table([fabricated]).markdown().endswith("):\n\n- not recorded: 6 runs\n")
+
+    run_cli("tools/make_table.py", str(runs), "--out", str(tmp_path / "table"))
+    assert "\n".join(listing) in capsys.readouterr().out
+    assert (tmp_path / "table" / "study_table.md").read_text() == markdown
+
+
 def test_table_refuses_other_grids_and_repeated_seeds(fabricated: Path, tmp_path: Path) -> None:
     other = tmp_path / "other"
     fabricate_run(other, "v1_c1_o4_a4", 0, 0.5, "data.episodes.train=5000")

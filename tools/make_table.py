@@ -6,7 +6,9 @@
 Reads every results.json under the given folders, prints the Markdown table and writes
 study_table.{md,csv,tex}, generalization_joints.png (with vs without joints) and
 generalization_interactions.png (per held-out interaction) into --out. Runs of different
-grids (scale, model, schedule) or the same seed twice are refused.
+grids (scale, model, schedule) or the same seed twice are refused. Under the Markdown table (of
+either kind): the commits the runs were made with (results.json's provenance), runs per commit,
+dirty ones counted, and "not recorded: N runs" for results.json without a provenance.
 
 The architecture comparison (rows architectures, columns its six conditions, Welch tests
 against the study's LSTM, whose runs are the grid's):

@@ -6,6 +6,7 @@ training process.
 - ``study_table``: the study's grid as its table (tools/make_table.py).
 - ``architecture_table``: the architecture comparison against the study's LSTM
   (tools/make_table.py --architectures).
+- ``provenance``: the commits the tabulated runs were made with (listed under both tables).
 
 What a run measures is ``mmlang.metrics``; the study's condition names are
 ``mmlang.data.conditions``.

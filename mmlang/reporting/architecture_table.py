@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +20,7 @@ from scipy import stats
 
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
+from mmlang.reporting.provenance import Commits
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
@@ -59,6 +60,7 @@ class ArchitectureTable:
     cells: dict[tuple[str, str], ArchCell]
     parameters: dict[str, int | None]
     train_minutes: dict[str, Spread]
+    commits: Commits = field(default_factory=Commits)  # what the runs in the cells were made with
 
     @property
     def architectures(self) -> list[str]:
@@ -101,7 +103,8 @@ class ArchitectureTable:
         lines += ["", f"Cells: generalization sentence accuracy, free-running, mean ± std over seeds (n), "
                       f"{'/'.join(map(str, sizes))} episodes per test set; val and constant beside. Δ: difference to "
                       f"the LSTM's mean in points, p: Welch's two-sided t-test over seeds; * p < {SIGNIFICANCE}."]
-        return "\n".join(lines) + "\n"
+        provenance = self.commits.markdown()
+        return "\n".join(lines) + "\n" + (f"\n{provenance}" if provenance else "")
 
     def csv(self) -> str:
         rows = ["architecture,condition,seeds,generalization_mean,generalization_std,val_mean,constant_mean,"
@@ -168,7 +171,8 @@ def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterabl
             of_condition = [(f, r) for f, r in members if r["config"]["data"]["condition"]["name"] == condition]
             if of_condition:
                 cells[(arch, condition)] = _arch_cell(arch, condition, of_condition)
-    return ArchitectureTable(cells, parameters, minutes)
+    in_cells = [run for members in groups.values() for _, run in members]  # each one is in a cell
+    return ArchitectureTable(cells, parameters, minutes, Commits.of(in_cells))
 
 
 def trainable_parameters(run: dict[str, Any]) -> int:

@@ -15,13 +15,14 @@ import csv
 import io
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mmlang.data import conditions as naming
 from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
 from mmlang.language import SLOTS
+from mmlang.reporting.provenance import Commits
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
@@ -92,6 +93,7 @@ class StudyTable:
     cells: dict[tuple[str, bool], Cell]
     metric: str
     held_out: tuple[str, ...]  # the generalization set's sentences
+    commits: Commits = field(default_factory=Commits)  # what the runs were made with
 
     def blocks(self) -> list[Block]:
         """With joints: V1/V2 x C1/C6. Without: V1 (the study's ablation), and V2 if it was run."""
@@ -134,7 +136,8 @@ class StudyTable:
         header, *body = self.rows()
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join([f"**{row[0]}**" if row[0] else "", *row[1:]]) + " |" for row in body]
-        return "\n".join([*lines, "", *self.notes()]) + "\n"
+        provenance = self.commits.markdown()
+        return "\n".join([*lines, "", *self.notes()]) + "\n" + (f"\n{provenance}" if provenance else "")
 
     def conditions_markdown(self) -> str:
         """One row per finished condition (study order, with joints first): seeds, the four sets
@@ -253,7 +256,7 @@ def build_table(paths: Iterable[str | Path], metric: str = "sentence_acc") -> St
         groups.setdefault((condition, uses_joints(run["config"])), []).append((file, run))
     held_out = tuple(" ".join(i) for i in runs[0]["config"]["data"]["condition"]["held_out"])
     cells = {key: _cell(key, members, metric, held_out) for key, members in groups.items()}
-    return StudyTable(cells, metric, held_out)
+    return StudyTable(cells, metric, held_out, Commits.of(runs))
 
 
 def _cell(key: tuple[str, bool], members: list[tuple[Path, dict[str, Any]]], metric: str,
