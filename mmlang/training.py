@@ -24,8 +24,8 @@ from mmlang.callbacks import ConfigInCheckpoint, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.files import PROJECT_ROOT
 from mmlang.keys import TARGET_KEYS
-from mmlang.metrics.repeats import config_differences
 from mmlang.models import LanguageLearner
+from mmlang.reporting.repeats import config_differences
 
 log = logging.getLogger(__name__)
 #: A key missing from a config (distinct from a key whose value is None).

@@ -16,10 +16,11 @@ from tensordict import TensorDict
 from torch import Tensor
 
 from helpers import CONF, ROOT, compose_run, composed
+from mmlang.data.conditions import COMPARISON_CONDITIONS
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
-from mmlang.metrics.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.models import LanguageLearner, SlotModularNetwork
+from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.training import run
 
 #: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
@@ -165,7 +166,8 @@ def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -
     params = cfg.hydra.sweeper.params
     swept = {a.strip() for a in params.arch.split(",")}
     assert swept == {p.stem for p in (CONF / "arch").glob("*.yaml")} - {"lstm"}
-    assert {e.strip().removeprefix("grid/") for e in params.experiment.split(",")} == set(CONDITIONS)
+    assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(COMPARISON_CONDITIONS)
+    assert set(COMPARISON_CONDITIONS) == set(CONDITIONS)  # the table's columns, in study order
     assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
 
 
@@ -197,6 +199,31 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
     duplicate.write_text((tmp_path / "better" / "v2_c6_o4_a4" / "seed_0" / "results.json").read_text())
     with pytest.raises(ValueError, match="both seed 0"):
         build_architecture_table([tmp_path], [grid])
+
+
+def test_architecture_table_lists_the_commits_of_its_runs(tmp_path: Path) -> None:
+    """Under the table: the commits of the runs in its cells (an architecture's and the LSTM's of
+    the comparison's conditions, not the grid's other runs) with their number of runs, dirty
+    ones counted, and the runs recorded without provenance."""
+    grid, comparison, commit = tmp_path / "grid", tmp_path / "comparison", "c" * 40
+
+    def write(root: Path, condition: str, seed: str, run: dict) -> None:
+        out = root / condition / seed / "results.json"
+        out.parent.mkdir(parents=True)
+        out.write_text(json.dumps(run))
+
+    for condition in (*CONDITIONS, "nojoints_v1_c1_o4_a4"):
+        for seed_dir in sorted((ROOT / "experiments" / "results" / "small" / condition).glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run.pop("provenance", None)
+            write(grid, condition, seed_dir.name, run)
+            if condition == "v1_c1_o4_a4":
+                write(comparison, condition, seed_dir.name,
+                      run | {"config": run["config"] | {"arch": {"name": "better"}},
+                             "provenance": {"commit": commit, "dirty": seed_dir.name == "seed_1"}})
+    text = build_architecture_table([comparison], [grid]).markdown()
+    assert text.endswith("\n\nCommits the runs were made with (results.json provenance; dirty: with uncommitted "
+                         f"changes):\n\n- `{commit}`: 3 runs (1 dirty)\n- not recorded: 18 runs\n")
 
 
 def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:
