@@ -20,7 +20,7 @@ from scipy import stats
 
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
-from mmlang.reporting.provenance import Commits
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
@@ -181,8 +181,10 @@ def trainable_parameters(run: dict[str, Any]) -> int:
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
+    from mmlang.models import parameter_counts
+
     model = instantiate(OmegaConf.create(normalized_config(run["config"])["model"]), _convert_="all")
-    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+    return parameter_counts(model)["trainable"]
 
 
 def _arch_cell(arch: str, condition: str, members: Sequence[tuple[Path, dict[str, Any]]]) -> ArchCell:

@@ -22,7 +22,7 @@ from typing import Any
 from mmlang.data import conditions as naming
 from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
 from mmlang.language import SLOTS
-from mmlang.reporting.provenance import Commits
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
