@@ -7,10 +7,11 @@
 #   (experiments/README.md, phase 1); locally the first process has prepared them before it
 #   starts the others;
 # - data.batch_size is per GPU: the effective batch is devices x num_nodes x data.batch_size;
-# - pick devices that divide every split (study: 5000/2500/2000; 1, 2, 4 or 5 GPUs), or the
-#   DistributedSampler pads the final evaluation with repeated episodes;
-# - data.samples_per_epoch (small scale) is not kept: Lightning replaces the RandomSampler by
-#   a DistributedSampler (one pass per epoch); the study scale makes one pass anyway.
+# - the DataModule shards the data itself (mmlang.data.datamodule): every val and test episode
+#   is evaluated exactly once, whatever the device count, and the processes share one shuffled
+#   training epoch of data.samples_per_epoch episodes (the remainder of an uneven split is
+#   dropped), so Lightning's DistributedSampler is off.
+# Runs on CPUs too (gloo): trainer=ddp trainer.accelerator=cpu trainer.devices=2.
 defaults:
   - default
   - _self_
@@ -20,4 +21,4 @@ strategy: ddp
 devices: 4
 num_nodes: 1
 sync_batchnorm: false   # no batch norm in the models
-use_distributed_sampler: true
+use_distributed_sampler: false

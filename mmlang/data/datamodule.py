@@ -3,7 +3,7 @@ four shared test sets, generated on first use and served as padded, masked batch
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import time
@@ -47,6 +47,55 @@ def collate_trimmed(batch: TensorDict | list[TensorDict]) -> TensorDict:
     longest = int(batch[LENGTH].max())
     return TensorDict({k: (v if k in EPISODE_KEYS else v[:, :longest]).clone() for k, v in batch.items()},
                       batch_size=batch.batch_size)
+
+
+def _process_group() -> tuple[int, int]:
+    """``(rank, world size)`` of this process; ``(0, 1)`` outside distributed training."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        return torch.distributed.get_rank(), torch.distributed.get_world_size()
+    return 0, 1
+
+
+class EpisodeShard(Sampler[int]):
+    """Evaluation under DDP: process ``rank`` of ``world`` reads episodes ``rank, rank + world,
+    ...``, so every episode is evaluated exactly once (Lightning's DistributedSampler would pad
+    a split that ``world`` does not divide with repeated episodes)."""
+
+    def __init__(self, n: int, rank: int, world: int) -> None:
+        if n < world:
+            raise ValueError(f"a split of {n} episodes cannot give each of {world} processes one; "
+                             "use fewer devices or more episodes")
+        self.indices = list(range(rank, n, world))
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.indices)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+
+class SharedShuffle(Sampler[int]):
+    """Training under DDP: every process draws the same shuffled epoch (``samples`` episodes:
+    whole passes, then part of one, as ``RandomSampler``), seeded by the run's seed and the
+    epoch, and reads every ``world``-th of it, so the processes share one epoch's episodes
+    without overlap. Each gets the same number (the remainder is dropped), as DDP's gradient
+    all-reduce needs."""
+
+    def __init__(self, n: int, samples: int, rank: int, world: int, seed: int) -> None:
+        self.n, self.samples, self.rank, self.world, self.seed = n, samples, rank, world, seed
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:  # called by Lightning before each epoch
+        self.epoch = epoch
+
+    def __iter__(self) -> Iterator[int]:
+        generator = torch.Generator().manual_seed(self.seed + self.epoch)
+        passes = [torch.randperm(self.n, generator=generator) for _ in range(-(-self.samples // self.n))]
+        order = torch.cat(passes)[: len(self) * self.world]
+        return iter(order[self.rank :: self.world].tolist())
+
+    def __len__(self) -> int:
+        return self.samples // self.world
 
 
 class StudyDataModule(L.LightningDataModule):
@@ -148,11 +197,19 @@ class StudyDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         data = self.dataset(TRAIN)
-        return self._loader(TRAIN, RandomSampler(data, num_samples=self.samples_per_epoch))
+        rank, world = _process_group()
+        if world == 1:
+            return self._loader(TRAIN, RandomSampler(data, num_samples=self.samples_per_epoch))
+        samples = self.samples_per_epoch or len(data)
+        return self._loader(TRAIN, SharedShuffle(len(data), samples, rank, world, torch.initial_seed()))
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader(VAL)
+        return self._evaluation_loader(VAL)
 
     def test_dataloader(self) -> list[DataLoader]:
-        return [self._loader(name.removesuffix("_final")) for name in self.test_set_names]
+        return [self._evaluation_loader(name.removesuffix("_final")) for name in self.test_set_names]
+
+    def _evaluation_loader(self, split: str) -> DataLoader:
+        rank, world = _process_group()
+        return self._loader(split, None if world == 1 else EpisodeShard(len(self.dataset(split)), rank, world))
 

@@ -190,7 +190,8 @@ class LanguageLearner(L.LightningModule):
         target = mask_words(batch[WORD], slot_mask)
         logits = self(batch, "teacher_forced", slot_mask)
         loss = F.cross_entropy(logits[mask], target[mask])
-        log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0])
+        # Under DDP each process logs its own batches' values: averaged over the processes.
+        log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0], sync_dist=True)
         log("train/teacher_forced/loss", loss, prog_bar=True)
         penalty = self.penalty()
         if penalty is not None:
@@ -267,7 +268,11 @@ class LanguageLearner(L.LightningModule):
             self.results.setdefault(set_name, {})[mode] = values
             for name, value in values.items():
                 if value.ndim == 0 and (log_interactions or not name.startswith("interaction_acc/")):
-                    self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False, prog_bar=name == "sentence_acc")
+                    # The metric has already summed its counts over every process (torchmetrics'
+                    # sync in compute), so the value is the same everywhere; sync_dist says so
+                    # to Lightning (the mean of equal values) and keeps each process's monitor.
+                    self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False,
+                             prog_bar=name == "sentence_acc", sync_dist=True)
         self._metrics.clear()
 
 

@@ -162,4 +162,4 @@ class SlotModularNetwork(LanguageLearner):
         self.train(was_training)
         for k, slot in enumerate(SLOTS):
             for m, name in enumerate(self.gated):
-                self.log(f"gates/{slot}/{name}", gates[k, m])
+                self.log(f"gates/{slot}/{name}", gates[k, m], sync_dist=True)  # equal on every process
