@@ -3,8 +3,10 @@ four shared test sets, generated on first use and served as padded, masked batch
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+
+import time
 
 import lightning as L
 import torch
@@ -14,7 +16,7 @@ from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
-from mmlang.data.storage import SplitSpec, load_split, world_from_config
+from mmlang.data.storage import SplitSpec, load_split, rendered_by, world_from_config
 from mmlang.files import anchored
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH
 
@@ -47,6 +49,55 @@ def collate_trimmed(batch: TensorDict | list[TensorDict]) -> TensorDict:
                       batch_size=batch.batch_size)
 
 
+def _process_group() -> tuple[int, int]:
+    """``(rank, world size)`` of this process; ``(0, 1)`` outside distributed training."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        return torch.distributed.get_rank(), torch.distributed.get_world_size()
+    return 0, 1
+
+
+class EpisodeShard(Sampler[int]):
+    """Evaluation under DDP: process ``rank`` of ``world`` reads episodes ``rank, rank + world,
+    ...``, so every episode is evaluated exactly once (Lightning's DistributedSampler would pad
+    a split that ``world`` does not divide with repeated episodes)."""
+
+    def __init__(self, n: int, rank: int, world: int) -> None:
+        if n < world:
+            raise ValueError(f"a split of {n} episodes cannot give each of {world} processes one; "
+                             "use fewer devices or more episodes")
+        self.indices = list(range(rank, n, world))
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.indices)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+
+class SharedShuffle(Sampler[int]):
+    """Training under DDP: every process draws the same shuffled epoch (``samples`` episodes:
+    whole passes, then part of one, as ``RandomSampler``), seeded by the run's seed and the
+    epoch, and reads every ``world``-th of it, so the processes share one epoch's episodes
+    without overlap. Each gets the same number (the remainder is dropped), as DDP's gradient
+    all-reduce needs."""
+
+    def __init__(self, n: int, samples: int, rank: int, world: int, seed: int) -> None:
+        self.n, self.samples, self.rank, self.world, self.seed = n, samples, rank, world, seed
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:  # called by Lightning before each epoch
+        self.epoch = epoch
+
+    def __iter__(self) -> Iterator[int]:
+        generator = torch.Generator().manual_seed(self.seed + self.epoch)
+        passes = [torch.randperm(self.n, generator=generator) for _ in range(-(-self.samples // self.n))]
+        order = torch.cat(passes)[: len(self) * self.world]
+        return iter(order[self.rank :: self.world].tolist())
+
+    def __len__(self) -> int:
+        return self.samples // self.world
+
+
 class StudyDataModule(L.LightningDataModule):
     """Train/val of ``condition`` plus the shared test sets, at the given scale.
 
@@ -63,6 +114,10 @@ class StudyDataModule(L.LightningDataModule):
         test_sets: which of the four shared test sets to evaluate on.
         batch_size, num_workers, pin_memory: the loaders' settings.
         generation_workers: simulator processes for missing splits (the bytes do not depend on it).
+        renderer: whose pixels to read: null for this machine's renderer (generating what is
+            missing), or a renderer kind or identity (``lavapipe``, ``lavapipe vulkan 1.4.305``)
+            whose splits are on disk (``mmlang.data.storage.rendered_by``): data made on another
+            machine are read without starting a Vulkan device.
         max_frames: frames per episode slot (longer episodes are retried).
         verify: check every episode's checksum when a split is loaded.
         report_training_sets: also evaluate train and val in the test loop (as ``train_final``
@@ -79,7 +134,7 @@ class StudyDataModule(L.LightningDataModule):
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int,
                  root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
                  generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
-                 samples_per_epoch: int | None, keys: Sequence[str] = (),
+                 samples_per_epoch: int | None, renderer: str | None, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -102,18 +157,26 @@ class StudyDataModule(L.LightningDataModule):
         self.features = dict(features or {})
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
-        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) for split, n in counts.items()}
+        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) if renderer is None
+                      else rendered_by(SplitSpec(condition, split, n, seed, world, max_frames, renderer), renderer, self.root)
+                      for split, n in counts.items()}
         self.data: dict[str, TensorDict] = {}
+        #: Wall time of ``prepare_data``'s phases (summed over calls): generating missing splits, caching features.
+        self.seconds = {"generation": 0.0, "features": 0.0}
 
     def split_paths(self) -> dict[str, Path]:
         return {split: spec.directory(self.root) for split, spec in self.specs.items()}
 
     def prepare_data(self) -> None:
         """Generate whatever split is missing, then cache its features (both resume)."""
+        start = time.perf_counter()
         generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers)
+        generated = time.perf_counter()
         for spec in self.specs.values():
             for extractor in self.features.values():
                 compute_features(spec.directory(self.root), extractor)
+        self.seconds["generation"] += generated - start
+        self.seconds["features"] += time.perf_counter() - generated
 
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
@@ -134,11 +197,19 @@ class StudyDataModule(L.LightningDataModule):
 
     def train_dataloader(self) -> DataLoader:
         data = self.dataset(TRAIN)
-        return self._loader(TRAIN, RandomSampler(data, num_samples=self.samples_per_epoch))
+        rank, world = _process_group()
+        if world == 1:
+            return self._loader(TRAIN, RandomSampler(data, num_samples=self.samples_per_epoch))
+        samples = self.samples_per_epoch or len(data)
+        return self._loader(TRAIN, SharedShuffle(len(data), samples, rank, world, torch.initial_seed()))
 
     def val_dataloader(self) -> DataLoader:
-        return self._loader(VAL)
+        return self._evaluation_loader(VAL)
 
     def test_dataloader(self) -> list[DataLoader]:
-        return [self._loader(name.removesuffix("_final")) for name in self.test_set_names]
+        return [self._evaluation_loader(name.removesuffix("_final")) for name in self.test_set_names]
+
+    def _evaluation_loader(self, split: str) -> DataLoader:
+        rank, world = _process_group()
+        return self._loader(split, None if world == 1 else EpisodeShard(len(self.dataset(split)), rank, world))
 

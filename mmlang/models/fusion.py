@@ -100,7 +100,9 @@ class LanguageLearner(L.LightningModule):
         #: each validation/test epoch, so callbacks read it in ``on_validation_end``/``on_test_end``.
         self.results: dict[str, dict[str, dict[str, Tensor]]] = {}
         self._metrics: dict[tuple[str, str], LanguageMetrics] = {}
-        self._test_names: list[str] = []
+        #: The test dataloaders' names, in order, resolved once per test run (``on_test_start``):
+        #: the model's ``test_set_names`` if given, else the DataModule's.
+        self.test_loader_names: list[str] = []
 
     def epoch_metrics(self) -> list[str]:
         """Names of the metrics logged once per epoch: what ``monitor`` (the LR scheduler's and
@@ -188,7 +190,8 @@ class LanguageLearner(L.LightningModule):
         target = mask_words(batch[WORD], slot_mask)
         logits = self(batch, "teacher_forced", slot_mask)
         loss = F.cross_entropy(logits[mask], target[mask])
-        log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0])
+        # Under DDP each process logs its own batches' values: averaged over the processes.
+        log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0], sync_dist=True)
         log("train/teacher_forced/loss", loss, prog_bar=True)
         penalty = self.penalty()
         if penalty is not None:
@@ -215,10 +218,10 @@ class LanguageLearner(L.LightningModule):
                 f"{n_loaders} test dataloaders need as many names: set DataModule.test_set_names "
                 f"or FusionNetwork(test_set_names=...) (got {names})"
             )
-        self._test_names = list(names)
+        self.test_loader_names = list(names)
 
     def test_step(self, batch: Batch, batch_idx: int, dataloader_idx: int = 0) -> None:
-        self._evaluate(batch, self._test_names[dataloader_idx], self.test_modes)
+        self._evaluate(batch, self.test_loader_names[dataloader_idx], self.test_modes)
 
     def on_test_epoch_end(self) -> None:
         self._finish_evaluation(log_interactions=True)
@@ -265,8 +268,18 @@ class LanguageLearner(L.LightningModule):
             self.results.setdefault(set_name, {})[mode] = values
             for name, value in values.items():
                 if value.ndim == 0 and (log_interactions or not name.startswith("interaction_acc/")):
-                    self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False, prog_bar=name == "sentence_acc")
+                    # The metric has already summed its counts over every process (torchmetrics'
+                    # sync in compute), so the value is the same everywhere; sync_dist says so
+                    # to Lightning (the mean of equal values) and keeps each process's monitor.
+                    self.log(f"{set_name}/{mode}/{name}", value.float(), add_dataloader_idx=False,
+                             prog_bar=name == "sentence_acc", sync_dist=True)
         self._metrics.clear()
+
+
+def parameter_counts(module: nn.Module) -> dict[str, int]:
+    """``{"trainable", "total"}`` parameter counts (a frozen backbone is in total only)."""
+    return {"trainable": sum(p.numel() for p in module.parameters() if p.requires_grad),
+            "total": sum(p.numel() for p in module.parameters())}
 
 
 class FusionNetwork(LanguageLearner):

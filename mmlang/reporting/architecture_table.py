@@ -12,21 +12,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from scipy import stats
 
+from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
-from mmlang.metrics.repeats import Spread, differing_keys, load_runs, normalized_config
-from mmlang.metrics.study_table import CONDITION_KEYS, GENERALIZATION, MODE, condition_label, result_files, visibility
+from mmlang.reporting.commits import Commits
+from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
 #: The study's network: the baseline every architecture is tested against.
 BASELINE = "lstm"
-#: The comparison's conditions, in the table's column order (conf/comparison/small.yaml).
-CONDITIONS = ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4", "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
+#: The comparison's conditions (those conf/comparison/small.yaml sweeps), in the table's column
+#: order: the study's.
+CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
 SIGNIFICANCE = 0.05
 #: Besides the condition and places, runs of one architecture may differ in the architecture's label.
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
@@ -57,6 +60,7 @@ class ArchitectureTable:
     cells: dict[tuple[str, str], ArchCell]
     parameters: dict[str, int | None]
     train_minutes: dict[str, Spread]
+    commits: Commits = field(default_factory=Commits)  # what the runs in the cells were made with
 
     @property
     def architectures(self) -> list[str]:
@@ -99,7 +103,8 @@ class ArchitectureTable:
         lines += ["", f"Cells: generalization sentence accuracy, free-running, mean ± std over seeds (n), "
                       f"{'/'.join(map(str, sizes))} episodes per test set; val and constant beside. Δ: difference to "
                       f"the LSTM's mean in points, p: Welch's two-sided t-test over seeds; * p < {SIGNIFICANCE}."]
-        return "\n".join(lines) + "\n"
+        provenance = self.commits.markdown()
+        return "\n".join(lines) + "\n" + (f"\n{provenance}" if provenance else "")
 
     def csv(self) -> str:
         rows = ["architecture,condition,seeds,generalization_mean,generalization_std,val_mean,constant_mean,"
@@ -166,7 +171,8 @@ def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterabl
             of_condition = [(f, r) for f, r in members if r["config"]["data"]["condition"]["name"] == condition]
             if of_condition:
                 cells[(arch, condition)] = _arch_cell(arch, condition, of_condition)
-    return ArchitectureTable(cells, parameters, minutes)
+    in_cells = [run for members in groups.values() for _, run in members]  # each one is in a cell
+    return ArchitectureTable(cells, parameters, minutes, Commits.of(in_cells))
 
 
 def trainable_parameters(run: dict[str, Any]) -> int:
@@ -175,8 +181,10 @@ def trainable_parameters(run: dict[str, Any]) -> int:
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
+    from mmlang.models import parameter_counts
+
     model = instantiate(OmegaConf.create(normalized_config(run["config"])["model"]), _convert_="all")
-    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+    return parameter_counts(model)["trainable"]
 
 
 def _arch_cell(arch: str, condition: str, members: Sequence[tuple[Path, dict[str, Any]]]) -> ArchCell:

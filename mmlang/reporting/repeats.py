@@ -1,4 +1,4 @@
-"""Metrics over repeated runs: mean and standard deviation per set and language mode, as the
+"""Repeated runs summarised: mean and standard deviation per set and language mode, as the
 study reports each condition (three runs, mean and std). Runs are read from their
 ``results.json``; only runs of the same experiment (configs equal but for the seed and where
 they write) are summarised together."""
@@ -26,7 +26,7 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
-                             "model.encoders.vision.backbone.crop": None}
+                             "model.encoders.vision.backbone.crop": None, "data.renderer": None}
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json
 #: with the old value is read as having the new one, which names the same code.
 RENAMED_VALUES: dict[str, dict[str, str]] = {"model._target_": {"mmlang.models.FusionLSTM": "mmlang.models.FusionNetwork"}}
