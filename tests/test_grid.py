@@ -22,12 +22,14 @@ from hydra.core.plugins import Plugins
 from hydra.types import HydraContext, RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from scipy import stats
 
 from helpers import CONF, ROOT, compose_run, composed, run_cli
 from mmlang.data.conditions import GRID_EXPERIMENTS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
-from mmlang.reporting.repeats import differing_keys
+from mmlang.reporting import findings
+from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
 from mmlang.training import resolved_config
 
@@ -255,6 +257,39 @@ def test_table_refuses_other_grids_and_repeated_seeds(fabricated: Path, tmp_path
     shutil.copytree(fabricated / "v1_c1_o4_a2" / "seed_1", again / "seed_1")
     with pytest.raises(ValueError, match="both seed 1 of v1_c1_o4_a2"):
         build_table([fabricated, again])
+
+
+def test_findings_are_judged_pair_by_pair_with_welch_tests(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Each finding's pairs (conditions that differ in its knob only) get Welch's test over the
+    seeds: a large consistent rise agrees with the study, a consistent fall contradicts it, a
+    difference the seeds do not bear out stays undecided; make_table writes findings.md."""
+    generalization = {"v1_c1_o4_a2": (0.10, 0.12, 0.14), "v1_c6_o4_a2": (0.80, 0.82, 0.84),
+                      "nojoints_v1_c1_o4_a2": (0.50, 0.52, 0.54), "v1_c1_o9_notx_a2": (0.10, 0.30, 0.50)}
+    for experiment, values in generalization.items():
+        for seed, value in enumerate(values):
+            fabricate_run(tmp_path / "runs", experiment, seed, value)
+    pairs = {(p.finding.knob, p.before, p.after): p for p in findings.judge(build_table([tmp_path / "runs"]))}
+    assert set(pairs) == {("colours", ("v1_c1_o4_a2", True), ("v1_c6_o4_a2", True)),
+                          ("joints", ("v1_c1_o4_a2", False), ("v1_c1_o4_a2", True)),
+                          ("objects", ("v1_c1_o4_a2", True), ("v1_c1_o9_notx_a2", True))}
+    colours, joints, objects = (pairs[k] for k in sorted(pairs))
+    assert colours.test == pytest.approx((0.70, stats.ttest_ind([.8, .82, .84], [.1, .12, .14], equal_var=False).pvalue))
+    assert (colours.verdict, joints.verdict, objects.verdict) == (findings.AGREES, findings.CONTRADICTS, findings.UNDECIDED)
+
+    run_cli("tools/make_table.py", str(tmp_path / "runs"), "--out", str(tmp_path / "table"))
+    written = (tmp_path / "table" / findings.FINDINGS_FILE).read_text()
+    assert "| 3. colour overlap raises it (C1 -> C6) | 1 | 1 | 0 | 0 |" in written
+    assert "| 5. | V1 C1 O4-X A2, no joints | V1 C1 O4-X A2 | 52.0 ± 2.0 (n=3) | 12.0 ± 2.0 (n=3) | -40.0 |" in written
+
+
+def test_welch_test_between_spreads() -> None:
+    """A side with one run is not tested; without variance on either side equal means give
+    p = 1 and different ones p = 0; otherwise scipy's Welch test."""
+    assert welch(Spread.of([0.5]), Spread.of([0.1, 0.2])) is None
+    assert welch(Spread.of([0.0, 0.0]), Spread.of([0.0, 0.0, 0.0])) == (0.0, 1.0)
+    assert welch(Spread.of([1.0, 1.0]), Spread.of([0.0, 0.0])) == (1.0, 0.0)
+    diff, p = welch(Spread.of([0.3, 0.5, 0.4]), Spread.of([0.1, 0.2]))
+    assert diff == pytest.approx(0.25) and p == pytest.approx(stats.ttest_ind([.3, .5, .4], [.1, .2], equal_var=False).pvalue)
 
 
 # --------------------------------------------------------------------------- real sweeps

@@ -5,7 +5,8 @@
 
 Reads every results.json under the given folders, prints the Markdown table and writes
 study_table.{md,csv,tex}, generalization_joints.png (with vs without joints) and
-generalization_interactions.png (per held-out interaction) into --out. Runs of different
+generalization_interactions.png (per held-out interaction) into --out, and findings.md: the
+study's findings judged pair by pair with Welch tests (mmlang.reporting.findings). Runs of different
 grids (scale, model, schedule) or the same seed twice are refused. Under the Markdown table (of
 either kind): the commits the runs were made with (results.json's provenance), runs per commit,
 dirty ones counted, and "not recorded: N runs" for results.json without a provenance.
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 
 from mmlang.reporting.architecture_table import build_architecture_table
+from mmlang.reporting import findings
 from mmlang.reporting.study_table import build_table
 
 
@@ -41,6 +43,8 @@ def main() -> None:
         return
     table = build_table(args.runs, args.metric)
     written = table.write(args.out)
+    if args.metric == "sentence_acc":  # the findings are claims about sentence accuracy
+        written.append(findings.write(table, args.out))
     print(table.markdown())
     print(f"{sum(len(c.seeds) for c in table.cells.values())} runs -> " + ", ".join(map(str, written)))
 

@@ -2,11 +2,13 @@
 training process.
 
 - ``repeats``: one experiment's repeated runs (seeds): which runs are repeats of one another,
-  and their mean and standard deviation per set and language mode (tools/summarize_runs.py).
+  their mean and standard deviation per set and language mode (tools/summarize_runs.py), and
+  the Welch test that judges a difference between two sets of runs.
 - ``study_table``: the study's grid as its table (tools/make_table.py).
 - ``architecture_table``: the architecture comparison against the study's LSTM
   (tools/make_table.py --architectures).
-- ``provenance``: the commits the tabulated runs were made with (listed under both tables).
+- ``findings``: the study's findings judged pair by pair on the grid's table (Welch tests).
+- ``commits``: the commits the tabulated runs were made with (listed under the tables).
 
 What a run measures is ``mmlang.metrics``; the study's condition names are
 ``mmlang.data.conditions``.

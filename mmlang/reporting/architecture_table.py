@@ -16,12 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from scipy import stats
-
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import Spread, differing_keys, load_runs, normalized_config
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, welch
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
@@ -30,7 +28,6 @@ BASELINE = "lstm"
 #: The comparison's conditions (those conf/comparison/small.yaml sweeps), in the table's column
 #: order: the study's.
 CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
-SIGNIFICANCE = 0.05
 #: Besides the condition and places, runs of one architecture may differ in the architecture's label.
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
 TABLE_FILE, CSV_FILE = "architecture_table.md", "architecture_table.csv"
@@ -44,11 +41,10 @@ def architecture_of(run: dict[str, Any]) -> str:
 
 @dataclass(frozen=True)
 class ArchCell:
-    """One (architecture, condition): spreads over seeds and the seeds' generalization values."""
+    """One (architecture, condition): spreads over its seeds."""
 
     seeds: tuple[int, ...]
     generalization: Spread
-    values: tuple[float, ...]
     val: Spread
     constant: Spread
     slots: dict[str, Spread]
@@ -70,13 +66,9 @@ class ArchitectureTable:
     def welch(self, arch: str, condition: str) -> tuple[float, float] | None:
         """(difference of means, two-sided p) against the baseline, or None when not testable."""
         a, b = self.cells.get((arch, condition)), self.cells.get((BASELINE, condition))
-        if arch == BASELINE or a is None or b is None or min(len(a.values), len(b.values)) < 2:
+        if arch == BASELINE or a is None or b is None:
             return None
-        if a.values == b.values:
-            return 0.0, 1.0
-        result = stats.ttest_ind(a.values, b.values, equal_var=False)
-        p = float(result.pvalue)
-        return a.generalization.mean - b.generalization.mean, 1.0 if math.isnan(p) else p
+        return welch(a.generalization, b.generalization)
 
     def _cell_text(self, arch: str, condition: str) -> str:
         cell = self.cells.get((arch, condition))
@@ -201,7 +193,6 @@ def _arch_cell(arch: str, condition: str, members: Sequence[tuple[Path, dict[str
         return Spread.of([m[set_name][MODE][key] for m in metrics])
 
     generalization = GENERALIZATION.format(v=v)
-    values = tuple(m[generalization][MODE]["sentence_acc"] for m in metrics)
-    return ArchCell(tuple(sorted(seen)), Spread.of(values), values, spread("val_final"),
+    return ArchCell(tuple(sorted(seen)), spread(generalization), spread("val_final"),
                     spread(f"test_constant_{v}"), {s: spread(generalization, f"slot_acc/{s}") for s in SLOTS},
                     int(metrics[0][generalization][MODE]["n_sentences"]))

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from scipy import stats
+
 from mmlang.files import read_json
 from mmlang.visualize import accuracy_bars
 
@@ -27,6 +29,8 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None, "data.renderer": None}
+#: The rule a difference between two sets of runs is judged by: Welch's two-sided p below this.
+SIGNIFICANCE = 0.05
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json
 #: with the old value is read as having the new one, which names the same code.
 RENAMED_VALUES: dict[str, dict[str, str]] = {"model._target_": {"mmlang.models.FusionLSTM": "mmlang.models.FusionNetwork"}}
@@ -39,6 +43,7 @@ class Spread:
     mean: float
     std: float  # sample standard deviation; nan for a single run
     n: int
+    values: tuple[float, ...] = ()  # one per run, for tests between spreads
 
     @classmethod
     def of(cls, values: Sequence[float]) -> Spread:
@@ -46,12 +51,24 @@ class Spread:
         if not values:
             raise ValueError("a spread needs at least one run's value")
         std = statistics.stdev(values) if len(values) > 1 else math.nan
-        return cls(statistics.fmean(values), std, len(values))
+        return cls(statistics.fmean(values), std, len(values), tuple(values))
 
     def percent(self) -> str:
         if math.isnan(self.std):
             return f"{100 * self.mean:.1f}"
         return f"{100 * self.mean:.1f} ± {100 * self.std:.1f}"
+
+
+def welch(a: Spread, b: Spread) -> tuple[float, float] | None:
+    """``(mean of a - mean of b, two-sided p)`` of Welch's t-test over the runs' values; None
+    when a side has fewer than two runs. Where the test is undefined (no variance on either
+    side): p = 1 for equal means (e.g. both at 0 %), p = 0 for different ones (every run of a
+    above every run of b by the same amount)."""
+    if min(len(a.values), len(b.values)) < 2:
+        return None
+    if a.std == 0 and b.std == 0:
+        return a.mean - b.mean, 1.0 if a.mean == b.mean else 0.0
+    return a.mean - b.mean, float(stats.ttest_ind(a.values, b.values, equal_var=False).pvalue)
 
 
 def load_runs(paths: list[str | Path]) -> list[dict[str, Any]]:
