@@ -1,4 +1,4 @@
-"""Benchmarks behind the README's figures, each reported against its natural ceiling.
+"""Benchmarks behind the figures of docs/performance.md, each reported against its natural ceiling.
 
     python tools/benchmark.py generation --size 398x224 --episodes 6
     python tools/benchmark.py workers --size 128x72 --episodes 24

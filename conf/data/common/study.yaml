@@ -21,7 +21,7 @@ verify: true
 # kind or identity whose splits are on disk, e.g. data.renderer=lavapipe on a GPU node reading
 # data a CPU machine made (no Vulkan device is started to read them).
 renderer: null
-# Simulator processes for generation (with lavapipe, one renderer thread each: see README).
+# Simulator processes for generation (with lavapipe, one renderer thread each: docs/performance.md, "Worker processes").
 generation_workers: 2
 condition:
   _target_: mmlang.data.conditions.Condition
