@@ -12,6 +12,7 @@ from typing import Any
 import lightning as L
 import torch
 from lightning.pytorch.loggers import WandbLogger
+from lightning.pytorch.trainer.states import TrainerFn
 
 from mmlang.files import write_json_atomic
 from mmlang.keys import MASK, WORD
@@ -53,7 +54,10 @@ class StudyReport(L.Callback):
         self.seconds["training"] = time.perf_counter() - self._started
 
     def on_load_checkpoint(self, trainer: L.Trainer, pl_module: L.LightningModule, checkpoint: dict[str, Any]) -> None:
-        """Called when ``trainer.fit`` continues from a checkpoint (after its state is read)."""
+        """Called when ``trainer.fit`` continues from a checkpoint (after its state is read), and
+        when a test loads one: only the first is a resume."""
+        if trainer.state.fn != TrainerFn.FITTING:
+            return
         self.resumed_from = {"checkpoint": str(trainer.ckpt_path), "epoch": int(checkpoint.get("epoch", 0)),
                              "global_step": int(checkpoint.get("global_step", 0))}
 
