@@ -66,7 +66,8 @@ def machine() -> dict[str, Any]:
             "python": platform.python_version(), "platform": platform.platform()}
 
 
-def provenance(renderers: Iterable[str]) -> dict[str, Any]:
+def provenance(renderers: Iterable[str], code: dict[str, Any] | None = None) -> dict[str, Any]:
     """Everything above, with the renderers that made the run's pixels (from its datasets'
-    specs: naming them never starts a Vulkan device)."""
-    return {**git_state(), "versions": library_versions(), "renderers": sorted(set(renderers)), "machine": machine()}
+    specs: naming them never starts a Vulkan device); ``code``: a ``git_state()`` taken when
+    the run started (default: now)."""
+    return {**(code or git_state()), "versions": library_versions(), "renderers": sorted(set(renderers)), "machine": machine()}

@@ -19,7 +19,7 @@ from mmlang.keys import MASK, WORD
 from mmlang.language import VOCABULARY
 from mmlang.metrics import decode_sentences, sentence_text
 from mmlang.models import parameter_counts
-from mmlang.provenance import provenance
+from mmlang.provenance import git_state, provenance
 from mmlang.visualize import accuracy_bars, confusion_matrix_figure
 
 RESULTS_FILE = "results.json"
@@ -44,6 +44,7 @@ class StudyReport(L.Callback):
         self.seconds: dict[str, float] = {}
         self.resumed_from: dict[str, Any] | None = None
         self.evaluated_checkpoint: str | None = None
+        self.code = git_state()  # the commit the run started from: the checkout may move on while it runs
         self._fitted = False
         self._started = 0.0
 
@@ -97,7 +98,7 @@ class StudyReport(L.Callback):
         return {
             "config": self.run_config,
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()} if specs else {},
-            "provenance": provenance(spec.renderer for spec in specs.values()),
+            "provenance": provenance((spec.renderer for spec in specs.values()), self.code),
             "seconds": {"data": data_seconds.get("generation"), "features": data_seconds.get("features"), **self.seconds},
             "resumed_from": self.resumed_from,
             "evaluated_checkpoint": self.evaluated_checkpoint,
