@@ -24,6 +24,6 @@ hydra:
     # Architecture-major, then condition, then seed: an architecture's runs finish together.
     # The conditions: mmlang.data.conditions.COMPARISON_CONDITIONS, in that order.
     params:
-      arch: slots_prior,slots,slots_mdl,spatial_attention,encoder_decoder,gru,transformer
+      arch: slots_prior,slots,slots_mdl,spatial_attention,slots_prior_attention,encoder_decoder,gru,transformer
       experiment: ${mmlang.sweep:comparison}
       seed: 0,1,2
