@@ -39,13 +39,7 @@ class ConfigError(ValueError):
 def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]:
     """Instantiate data, model and trainer; fails fast with a message that names the fix."""
     _check_epochs(cfg)
-    try:
-        model = instantiate(cfg.model, _convert_="all")  # plain containers: checkpoints load weights-only
-    except Exception as error:  # noqa: BLE001  (Hydra wraps the real cause)
-        raise ConfigError(f"cannot build the model from cfg.model: {_root_cause(error)}. Check the "
-                          "model/encoders choice and its arguments (python train.py --cfg job shows them).") from error
-    if not isinstance(model, LanguageLearner):
-        raise ConfigError(f"cfg.model must build a mmlang.models.LanguageLearner subclass (conf/model/), got {type(model).__name__}")
+    model = build_model(cfg)
     datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
                             features=model.cached_features())
     config = resolved_config(cfg)
@@ -54,6 +48,18 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     return datamodule, model, trainer
+
+
+def build_model(cfg: DictConfig) -> LanguageLearner:
+    """The model of ``cfg.model``; a config that cannot build one fails naming the cause."""
+    try:
+        model = instantiate(cfg.model, _convert_="all")  # plain containers: checkpoints load weights-only
+    except Exception as error:  # noqa: BLE001  (Hydra wraps the real cause)
+        raise ConfigError(f"cannot build the model from cfg.model: {_root_cause(error)}. Check the "
+                          "model/encoders choice and its arguments (python train.py --cfg job shows them).") from error
+    if not isinstance(model, LanguageLearner):
+        raise ConfigError(f"cfg.model must build a mmlang.models.LanguageLearner subclass (conf/model/), got {type(model).__name__}")
+    return model
 
 
 def _callback(node: DictConfig, config: dict[str, Any]) -> L.Callback:
@@ -115,9 +121,9 @@ def checkpoint_to_load(cfg: DictConfig) -> Path | None:
     return own if own is not None and own.is_file() else None
 
 
-def check_checkpoint_fits(path: Path, model: L.LightningModule, model_config: dict[str, Any]) -> dict[str, Any]:
-    """Load ``path`` and refuse it, naming the differing keys and the overrides that fix them,
-    when its weights do not fit ``model`` (built from ``model_config``); returns the checkpoint."""
+def read_checkpoint(path: Path) -> dict[str, Any]:
+    """The Lightning checkpoint at ``path`` (on the CPU); refused, saying what to do, when it
+    cannot be read or is not one."""
     try:
         checkpoint = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as error:  # noqa: BLE001  (truncated, or not a checkpoint at all)
@@ -125,6 +131,13 @@ def check_checkpoint_fits(path: Path, model: L.LightningModule, model_config: di
                           "delete it (a rerun then starts that run afresh) or give another ckpt_path") from error
     if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
         raise ConfigError(f"{path} is not a Lightning checkpoint (no state_dict); give the .ckpt a run wrote")
+    return checkpoint
+
+
+def check_checkpoint_fits(path: Path, model: L.LightningModule, model_config: dict[str, Any]) -> dict[str, Any]:
+    """Load ``path`` and refuse it, naming the differing keys and the overrides that fix them,
+    when its weights do not fit ``model`` (built from ``model_config``); returns the checkpoint."""
+    checkpoint = read_checkpoint(path)
     theirs, ours = checkpoint["state_dict"], model.state_dict()
     wrong = sorted({*(set(theirs) ^ set(ours)), *(k for k in set(theirs) & set(ours) if theirs[k].shape != ours[k].shape)})
     if wrong:

@@ -204,12 +204,13 @@ class StudyDataModule(L.LightningDataModule):
         return self._loader(TRAIN, SharedShuffle(len(data), samples, rank, world, torch.initial_seed()))
 
     def val_dataloader(self) -> DataLoader:
-        return self._evaluation_loader(VAL)
+        return self.evaluation_loader(VAL)
 
     def test_dataloader(self) -> list[DataLoader]:
-        return [self._evaluation_loader(name.removesuffix("_final")) for name in self.test_set_names]
+        return [self.evaluation_loader(name.removesuffix("_final")) for name in self.test_set_names]
 
-    def _evaluation_loader(self, split: str) -> DataLoader:
+    def evaluation_loader(self, split: str) -> DataLoader:
+        """Every episode of ``split`` once, in order (this process's share under DDP)."""
         rank, world = _process_group()
         return self._loader(split, None if world == 1 else EpisodeShard(len(self.dataset(split)), rank, world))
 

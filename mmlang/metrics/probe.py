@@ -75,29 +75,42 @@ def _fit(features: Tensor, labels: Tensor, classes: int, weight_decay: float,
 
 
 @torch.no_grad()
-def _accuracy(classifier: Callable[[Tensor], Tensor], features: Tensor, labels: Tensor) -> float:
+def probe_accuracy(classifier: Callable[[Tensor], Tensor], features: Tensor, labels: Tensor) -> float:
+    """The fraction of rows whose largest logit is their label."""
     return (classifier(features).argmax(1) == labels).float().mean().item()
+
+
+def fit_probe(train: FrameSample, column: int, classes: int,
+              steps: int = 500) -> tuple[Callable[[Tensor], Tensor], float]:
+    """A probe of ``train.words[:, column]``: the weight decay (the L2 penalty of this logistic
+    regression, 1/C) best on held-out train episodes (every ``HELD_OUT``-th), then refitted on
+    all train rows; returns the classifier (features -> logits) and its weight decay."""
+    held = train.episode % HELD_OUT == 0
+    if bool(held.all()) or not bool(held.any()):
+        episodes = sorted(set(train.episode.tolist()))
+        raise ValueError(f"a probe needs train rows of held-out episodes (every {HELD_OUT}th, from 0) and of "
+                         f"others to choose its weight decay; got episodes {episodes[:10]}")
+    labels = train.words[:, column]
+
+    def held_out_accuracy(weight_decay: float) -> float:
+        fitted = _fit(train.features[~held], labels[~held], classes, weight_decay, steps)
+        return probe_accuracy(fitted, train.features[held], labels[held])
+
+    weight_decay = max(WEIGHT_DECAYS, key=held_out_accuracy)
+    return _fit(train.features, labels, classes, weight_decay, steps), weight_decay
 
 
 def linear_probe(train: FrameSample, val: FrameSample, slots: Sequence[str] = ("object", "colour"),
                  steps: int = 500) -> list[ProbeResult]:
-    """Each slot's probe: weight decay chosen on held-out train episodes, then refitted on all
-    train frames and scored on ``val``."""
+    """Each slot's probe (``fit_probe``), scored on ``val``."""
     unknown = [s for s in slots if s not in SLOTS]
     if unknown:
         raise ValueError(f"slots={list(slots)}: choose from {list(SLOTS)}")
-    held = train.episode % HELD_OUT == 0
     results = []
     for slot in slots:
         column = SLOTS.index(slot)
-        y_train, y_val = train.words[:, column], val.words[:, column]
-        classes = int(max(y_train.max(), y_val.max())) + 1
-
-        def held_out_accuracy(weight_decay: float) -> float:
-            fitted = _fit(train.features[~held], y_train[~held], classes, weight_decay, steps)
-            return _accuracy(fitted, train.features[held], y_train[held])
-
-        weight_decay = max(WEIGHT_DECAYS, key=held_out_accuracy)
-        classifier = _fit(train.features, y_train, classes, weight_decay, steps)
-        results.append(ProbeResult(slot, _accuracy(classifier, val.features, y_val), len(y_val), weight_decay))
+        classes = int(max(train.words[:, column].max(), val.words[:, column].max())) + 1
+        classifier, weight_decay = fit_probe(train, column, classes, steps)
+        results.append(ProbeResult(slot, probe_accuracy(classifier, val.features, val.words[:, column]),
+                                   len(val.words), weight_decay))
     return results

@@ -87,6 +87,10 @@ class EncoderDecoderNetwork(LanguageLearner):
             previous = steps[-1].argmax(dim=-1) if teacher is None else teacher[:, k].clamp(min=0)
         return torch.stack(steps, dim=1)
 
+    def state_modules(self) -> dict[str, nn.Module]:
+        """The frame encoder core (the decoder's state is per word, not per frame)."""
+        return {"encoder": self.encoder_core}
+
     def _lay_out(self, words: Tensor, mask: Tensor) -> Tensor:
         """The sentence's logits on the last frames of each episode, a confident n/a before."""
         batch_size, frames = mask.shape

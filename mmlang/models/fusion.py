@@ -48,7 +48,8 @@ class LanguageLearner(L.LightningModule):
     maps ``{encoder name: [B, t, features]}`` and the state after the previous frames to logits
     ``[B, t, 21]`` and the new state, causally, so that free-running can call it frame by frame
     (the contract of ``mmlang.models.cores``). It may add a training penalty (``penalty()``) and
-    expose what it chose to read (``readable_internals()``: attention weights, gates).
+    expose what it chose to read (``readable_internals()``: attention weights, gates) and its
+    per-frame state (``state_modules()``, for ``mmlang.analysis``).
 
     Every hyperparameter comes from the model's YAML in ``conf/model/`` (no defaults here: the
     YAML is their one source, and results.json records it whole).
@@ -165,6 +166,13 @@ class LanguageLearner(L.LightningModule):
     def penalty(self) -> Tensor | None:
         """A term added to the training loss (a regularizer of the architecture's own), or None."""
         return None
+
+    def state_modules(self) -> dict[str, nn.Module]:
+        """The modules whose output is the network's state frame by frame, by name: each
+        returns ``[B, t, features]`` (or a tuple starting with it) for the ``t`` frames it is
+        called on, once per frame when free-running. ``mmlang.analysis`` records them with
+        forward hooks, so reading the state changes no computation; empty when the model has none."""
+        return {}
 
     def readable_internals(self) -> dict[str, Tensor]:
         """What the last forward pass chose to read, for analysis (attention weights over the
@@ -302,6 +310,10 @@ class FusionNetwork(LanguageLearner):
     def readout(self, encoded: Mapping[str, Tensor], state: Any) -> tuple[Tensor, Any]:
         y, state = self.core(torch.cat(list(encoded.values()), dim=-1), state)
         return self.head(y), state
+
+    def state_modules(self) -> dict[str, nn.Module]:
+        """The core: its output (an LSTM's hidden state) is all the head reads."""
+        return {"core": self.core}
 
 
 def _check_modes(modes: Sequence[str]) -> tuple[str, ...]:

@@ -148,6 +148,10 @@ class SlotModularNetwork(LanguageLearner):
             return None
         return self.penalty_weight * (self.gates.expected_open() * self.gate_costs)[learned].sum()
 
+    def state_modules(self) -> dict[str, nn.Module]:
+        """The timing core and each slot's core (``timing``, ``action``, ``colour``, ``object``)."""
+        return {"timing": self.timing_core, **dict(zip(SLOTS, self.slot_cores))}
+
     def readable_internals(self) -> dict[str, Tensor]:
         internals = super().readable_internals()
         if self._last_gates is not None:

@@ -1,0 +1,25 @@
+# Linear probes, factorization scores and pictures of a trained network's free-running state
+# (tools/analyze.py, mmlang/analysis/, docs/analysis.md):
+#   python tools/analyze.py ckpt_path=outputs/default/<run>/checkpoints/last.ckpt
+#   python tools/analyze.py ckpt_path=<ckpt> "analysis.sets=[train,val,test_generalization_v1]"
+#   python tools/analyze.py ckpt_path=<ckpt> analysis.data=config data=v2_c6_o4_a4 scale=tiny
+# The model is the one the checkpoint records (any architecture); the data, by default, the one
+# its run recorded (its results.json or .hydra/config.yaml).
+defaults:
+  - train
+  - _self_
+
+experiment_name: analyze
+train: false
+ckpt_path: ???
+analysis:
+  data: run               # run: the data config of the checkpoint's run; config: this config's data (its overrides apply)
+  # train fits the probes (their weight decay chosen on held-out train episodes); val and every
+  # other set listed are scored; train and val are required
+  sets: [train, val, test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
+  steps: 500              # full-batch Adam steps of each probe fit
+  motion_every: 4         # every 4th motion frame of each train episode fits the motion probe
+  offsets: {before: 12, after: 8}   # the per-frame probes: frames -12 .. 7 from the first word
+  pca_phase: before_action          # the phase whose states the PCA figure shows (mmlang.analysis.states.PHASES)
+  attention_episodes: 2   # episodes per scored set on the attention sheet (models with attention over the image)
+  device: cpu
