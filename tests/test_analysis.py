@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from helpers import compose_run, run_cli
+from test_architectures import ARCHITECTURES, build, fabricated_batch
 from mmlang.analysis import PHASES, Recording, factorization, phase_masks
 from mmlang.analysis.pipeline import analyze, build_for_analysis
 from mmlang.analysis.probes import probe_rows
@@ -114,6 +115,23 @@ def test_phases_follow_the_teachers_words_of_real_episodes(tmp_path: Path, data_
             assert frames[f"before_{slot}"] == [start - 1]
             start += len(said)
         assert start == length  # the sentence ends the episode; padding is in no phase
+
+
+@pytest.mark.parametrize("name", ARCHITECTURES)
+def test_every_architecture_s_state_is_recorded_frame_by_frame(name: str) -> None:
+    """Each state module's output at every frame, free-running, as many frames as the pass has;
+    the recorded pass says the words an unhooked pass says; attention only where an encoder has it."""
+    model = build(*ARCHITECTURES[name])
+    batch = fabricated_batch(model)
+    with torch.no_grad():
+        unhooked = model(batch, "free_running").argmax(dim=-1)
+    recording = record(model, [batch])
+    frames = int(batch[MASK].sum())
+    assert set(recording.states) == set(model.state_modules()) and recording.states
+    assert all(s.shape == (frames, model.state_modules()[n].out_features) for n, s in recording.states.items())
+    assert torch.equal(recording.predicted, unhooked[batch[MASK]])
+    attends = [n for n, e in model.encoders.items() if hasattr(e, "last_attention")]
+    assert list(recording.attention) == attends and all(a.shape[0] == frames for a in recording.attention.values())
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,8 @@ A probe takes a minute and scores thousands of frames, so it is far less noisy t
 validation sentences: it screens vision read-outs (layer, pooling, input scale, crop), and the
 one kept is then confirmed by the language model's validation accuracy. It is fitted on train
 frames, its weight decay chosen on held-out train episodes, and scored on validation frames;
-the test sets are never touched.
+the test sets are never touched. ``fit_probe`` is also the probe of ``mmlang.analysis``, which
+reads a trained network's recorded state the same way.
 """
 
 from __future__ import annotations
