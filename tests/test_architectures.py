@@ -21,6 +21,7 @@ from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, W
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
 from mmlang.models import LanguageLearner, SlotModularNetwork
 from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
+from mmlang.reporting.repeats import p_text
 from mmlang.training import run
 
 #: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
@@ -192,7 +193,7 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
     assert table.welch("better", "v2_c6_o4_a4") == (0.0, 1.0)
     assert table.welch("better", "v1_c6_o4_a4") is None  # no runs of it
     text = table.markdown()
-    assert "p=0.00 *" in text and "missing" in text
+    assert f"Δ {100 * diff:+.1f}, {p_text(p)} *" in text and "missing" in text
     assert all(p.is_file() for p in table.write(tmp_path / "table"))
     duplicate = tmp_path / "better" / "v2_c6_o4_a4" / "seed_9" / "results.json"
     duplicate.parent.mkdir()

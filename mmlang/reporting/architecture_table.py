@@ -19,7 +19,7 @@ from typing import Any
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, welch
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
@@ -79,7 +79,7 @@ class ArchitectureTable:
         test = self.welch(arch, condition)
         if test is not None:
             diff, p = test
-            text += f" · Δ {100 * diff:+.1f}, p={p:.2f}{' *' if p < SIGNIFICANCE else ''}"
+            text += f" · Δ {100 * diff:+.1f}, {p_text(p)}{' *' if p < SIGNIFICANCE else ''}"
         return text
 
     def markdown(self) -> str:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
-from mmlang.reporting.repeats import SIGNIFICANCE, Spread, welch
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.study_table import GENERALIZATION, StudyTable
 
 FINDINGS_FILE = "findings.md"
@@ -100,10 +100,10 @@ def markdown(pairs: list[Pair]) -> str:
         counts = Counter(p.verdict for p in pairs if p.finding == finding)
         lines.append(f"| {finding.title} | {sum(counts.values())} | {counts[AGREES]} | {counts[CONTRADICTS]} | "
                      f"{counts[UNDECIDED]} |")
-    lines += ["", "| finding | before | after | generalization before | after | Δ points | Welch p | verdict |",
+    lines += ["", "| finding | before | after | generalization before | after | Δ points | Welch | verdict |",
               "|---|---|---|---|---|---|---|---|"]
     for p in pairs:
-        diff, pvalue = ("n/a", "n/a") if p.test is None else (f"{100 * p.test[0]:+.1f}", f"{p.test[1]:.3f}")
+        diff, pvalue = ("n/a", "n/a") if p.test is None else (f"{100 * p.test[0]:+.1f}", p_text(p.test[1]))
         lines.append(f"| {p.finding.title.split(' ', 1)[0]} | {_label(p.before)} | {_label(p.after)} | "
                      f"{p.before_spread.percent()} (n={p.before_spread.n}) | {p.after_spread.percent()} "
                      f"(n={p.after_spread.n}) | {diff} | {pvalue} | {p.verdict} |")

@@ -71,6 +71,11 @@ def welch(a: Spread, b: Spread) -> tuple[float, float] | None:
     return a.mean - b.mean, float(stats.ttest_ind(a.values, b.values, equal_var=False).pvalue)
 
 
+def p_text(p: float) -> str:
+    """A p-value as the tables print it: ``p = 0.034``, or ``p < 0.001``."""
+    return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
+
+
 def load_runs(paths: list[str | Path]) -> list[dict[str, Any]]:
     """The ``results.json`` of each run directory (or the file itself)."""
     if not paths:
