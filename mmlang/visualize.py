@@ -79,7 +79,8 @@ class BarSeries:
 
 
 #: Bar colours of successive series.
-SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey", "orchid", "goldenrod", "firebrick", "teal")
+SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey", "orchid", "goldenrod", "firebrick", "teal",
+                  "saddlebrown", "olive", "navy", "black")
 
 
 def accuracy_bars(path: str | Path, labels: Sequence[str], values: Sequence[float], texts: Sequence[str],
@@ -92,12 +93,15 @@ def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mappi
                           ylabel: str) -> Path:
     """Side-by-side bars per label, one per series (a legend names them unless there is one
     unnamed series); a nan value draws no bar, so its text (e.g. "missing") says why."""
+    if len(series) > len(SERIES_COLOURS):
+        raise ValueError(f"{len(series)} series, but colours for {len(SERIES_COLOURS)}: draw fewer per figure")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     width = 0.8 / len(series)
     with_errors = any(s.errors for s in series.values())
     vertical = len(series) > 1  # texts of narrow side-by-side bars would overlap
-    fig, ax = plt.subplots(figsize=(max(6, (1.3 if len(series) == 1 else 0.75) * len(labels)), 4))
+    per_label = 1.3 if len(series) == 1 else max(0.75, 0.2 * len(series))  # room for each bar's text
+    fig, ax = plt.subplots(figsize=(max(6, per_label * len(labels)), 4))
     for k, ((name, s), colour) in enumerate(zip(series.items(), SERIES_COLOURS)):
         x = np.arange(len(labels)) + (k - (len(series) - 1) / 2) * width
         heights = [0.0 if np.isnan(v) else v for v in s.values]
@@ -110,8 +114,8 @@ def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mappi
     ax.set_ylim(0, 1.4 if vertical else 1.15 if with_errors else 1.1)
     ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel(ylabel)
-    if any(series):
-        ax.legend(loc="upper right", fontsize=8)
+    if any(series):  # many series: beside the axes, where it covers no bar
+        ax.legend(fontsize=8, **({"loc": "upper right"} if len(series) <= 4 else {"loc": "upper left", "bbox_to_anchor": (1.0, 1.0)}))
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)

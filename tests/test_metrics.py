@@ -163,3 +163,17 @@ def test_runs_of_other_experiments_are_refused(tmp_path: Path) -> None:
         summarize(load_runs([a, b]))
     with pytest.raises(FileNotFoundError, match="results.json"):
         load_runs([tmp_path / "missing"])
+
+
+def test_grouped_bars_draw_every_series_or_refuse(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each series gets its own colour and legend entry; more series than colours is refused
+    rather than silently dropping the last ones."""
+    from mmlang.visualize import SERIES_COLOURS, BarSeries, grouped_accuracy_bars, plt
+
+    series = {f"arch{k}": BarSeries([0.1 * k, math.nan], [f"{k}", "missing"]) for k in range(len(SERIES_COLOURS))}
+    legends = []
+    monkeypatch.setattr(plt.Axes, "legend", lambda ax, *a, **kw: legends.append(ax.get_legend_handles_labels()[1]))
+    assert grouped_accuracy_bars(tmp_path / "bars.png", ["a", "b"], series, "accuracy").stat().st_size > 0
+    assert legends == [list(series)]
+    with pytest.raises(ValueError, match=f"{len(SERIES_COLOURS) + 1} series, but colours for {len(SERIES_COLOURS)}"):
+        grouped_accuracy_bars(tmp_path / "more.png", ["a", "b"], {**series, "one more": series["arch0"]}, "accuracy")
