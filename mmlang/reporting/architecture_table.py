@@ -21,7 +21,7 @@ from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
-from mmlang.visualize import BarSeries, grouped_accuracy_bars
+from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The study's network: the baseline every architecture is tested against.
 BASELINE = "lstm"
@@ -121,15 +121,17 @@ class ArchitectureTable:
         return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
 
     def plot_slots(self, path: str | Path) -> Path:
-        """Per-slot accuracy on the generalization set: which word each architecture still gets wrong."""
-        labels = [condition_label(c).removesuffix(" A4").replace(" ", "\n", 1) + f"\n{slot}" for c in CONDITIONS for slot in SLOTS]
-        series = {}
-        for arch in self.architectures:
-            spreads = [(self.cells[(arch, c)].slots.get(s) if (arch, c) in self.cells else None)
-                       for c in CONDITIONS for s in SLOTS]
-            series[arch] = BarSeries([s.mean if s else math.nan for s in spreads],
-                                     [f"{100 * s.mean:.0f}" if s else "" for s in spreads])
-        return grouped_accuracy_bars(path, labels, series, "generalization slot accuracy (mean)")
+        """Per-slot accuracy on the generalization set, (condition, slot) x architectures: which
+        word each architecture still gets wrong."""
+        rows = [f"{condition_label(c).removesuffix(' A4')} {slot}" for c in CONDITIONS for slot in SLOTS]
+        values, texts = [], []
+        for c in CONDITIONS:
+            for slot in SLOTS:
+                spreads = [self.cells[(a, c)].slots.get(slot) if (a, c) in self.cells else None for a in self.architectures]
+                values.append([s.mean if s else math.nan for s in spreads])
+                texts.append([f"{100 * s.mean:.0f}" if s else "" for s in spreads])
+        return accuracy_heatmap(path, rows, self.architectures, values, texts,
+                                "generalization set: slot accuracy (% mean over seeds)")
 
     def write(self, out_dir: str | Path) -> list[Path]:
         out = Path(out_dir)
