@@ -63,8 +63,7 @@ def phase_masks(words: Tensor, mask: Tensor) -> dict[str, Tensor]:
     slot = torch.tensor(SLOT_OF_WORD, device=words.device)[words.clamp(min=0)]  # -1: n/a
     frames = torch.arange(words.shape[1], device=words.device).expand_as(words)
     spoken = (words != NA) & mask
-    first_word = torch.where(spoken, frames, words.shape[1]).min(dim=1, keepdim=True).values
-    phases = {"motion": mask & (frames < first_word)}
+    phases = {"motion": mask & (frames < first_word_frame(words, mask)[:, None])}
     for k, name in enumerate(SLOTS):
         at = spoken & (slot == k)
         start = torch.where(at, frames, words.shape[1]).min(dim=1, keepdim=True).values

@@ -3,10 +3,9 @@ four shared test sets, generated on first use and served as padded, masked batch
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-
-import time
 
 import lightning as L
 import torch

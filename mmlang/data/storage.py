@@ -104,14 +104,15 @@ def rendered_by(spec: SplitSpec, wanted: str, root: str | Path) -> SplitSpec:
     if " " in wanted:
         return dataclasses.replace(spec, renderer=wanted)
     group = spec.directory(root).parent
-    same_content = {k: v for k, v in spec.identity().items() if k != "renderer"}
+    # as spec.json stores it (JSON types), so that it compares equal to what is read back
+    same_content = json.loads(json.dumps({k: v for k, v in spec.identity().items() if k != "renderer"}))
     found = set()
     for spec_file in group.glob(f"{spec.split}-*/{SPEC_FILE}"):
         try:
             identity = json.loads(spec_file.read_text())
         except (OSError, ValueError):
             continue
-        if {k: v for k, v in identity.items() if k != "renderer"} == json.loads(json.dumps(same_content)):
+        if {k: v for k, v in identity.items() if k != "renderer"} == same_content:
             found.add(identity["renderer"])
     matching = sorted(r for r in found if r.split(" ", 1)[0] == wanted)
     if len(matching) != 1:

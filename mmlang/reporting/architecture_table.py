@@ -20,7 +20,7 @@ from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_st
 from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, visibility
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, seeds_of, visibility
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The study's network: the baseline every architecture is tested against.
@@ -182,12 +182,7 @@ def trainable_parameters(run: dict[str, Any]) -> int:
 
 
 def _arch_cell(arch: str, condition: str, members: Sequence[tuple[Path, dict[str, Any]]]) -> ArchCell:
-    seen: dict[int, Path] = {}
-    for file, run in members:
-        seed = run["config"]["seed"]
-        if seed in seen:
-            raise ValueError(f"{file} and {seen[seed]} are both seed {seed} of {arch} on {condition}: pass each run once")
-        seen[seed] = file
+    seen = seeds_of(members, f"{arch} on {condition}")
     v = visibility(condition)
     metrics = [run["metrics"] for _, run in members]
 

@@ -262,14 +262,8 @@ def build_table(paths: Iterable[str | Path], metric: str = "sentence_acc") -> St
 def _cell(key: tuple[str, bool], members: list[tuple[Path, dict[str, Any]]], metric: str,
           held_out: tuple[str, ...]) -> Cell:
     condition, joints = key
-    by_seed: dict[int, Path] = {}
-    for file, run in members:
-        seed = run["config"]["seed"]
-        if seed in by_seed:
-            raise ValueError(f"{file} and {by_seed[seed]} are both seed {seed} of {condition} "
-                             f"({'with' if joints else 'without'} joints): pass each run once "
-                             "(e.g. experiments/results/small or outputs/grid/small, not both)")
-        by_seed[seed] = file
+    by_seed = seeds_of(members, f"{condition} ({'with' if joints else 'without'} joints)",
+                       " (e.g. experiments/results/small or outputs/grid/small, not both)")
     runs = [run for _, run in members]
     sets = {s: modes[MODE] for s, modes in summarize(runs, metric).items() if MODE in modes}
     generalization = [r["metrics"].get(GENERALIZATION.format(v=visibility(condition)), {}).get(MODE, {}) for r in runs]
@@ -284,6 +278,18 @@ def _cell(key: tuple[str, bool], members: list[tuple[Path, dict[str, Any]]], met
     sentences = {s: int(runs[0]["metrics"][s][MODE]["n_sentences"]) for s in sets
                  if "n_sentences" in runs[0]["metrics"][s][MODE]}
     return Cell(tuple(sorted(by_seed)), sets, interactions, slots, sentences)
+
+
+def seeds_of(members: Iterable[tuple[Path, dict[str, Any]]], what: str, hint: str = "") -> dict[int, Path]:
+    """``{seed: results.json}`` of one cell's runs; the same seed given twice is refused, naming
+    both files, ``what`` the cell is and ``hint`` on how to pass each run once."""
+    by_seed: dict[int, Path] = {}
+    for file, run in members:
+        seed = run["config"]["seed"]
+        if seed in by_seed:
+            raise ValueError(f"{file} and {by_seed[seed]} are both seed {seed} of {what}: pass each run once{hint}")
+        by_seed[seed] = file
+    return by_seed
 
 
 def _mean_std(spread: Spread | None) -> str:
