@@ -16,12 +16,13 @@ from tensordict import TensorDict
 from torch import Tensor
 
 from helpers import CONF, ROOT, compose_run, composed
-from mmlang.data.conditions import COMPARISON_CONDITIONS
+from mmlang.data.conditions import COMPARISON_CONDITIONS, TUNING_CONDITIONS
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
 from mmlang.models import LanguageLearner, SlotModularNetwork
 from mmlang.reporting.architecture_table import CONDITIONS, build_architecture_table
 from mmlang.reporting.repeats import p_text
+from mmlang.reporting.tuning import build_tuning_table
 from mmlang.training import run
 
 #: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
@@ -225,6 +226,60 @@ def test_architecture_table_lists_the_commits_of_its_runs(tmp_path: Path) -> Non
     text = build_architecture_table([comparison], [grid]).markdown()
     assert text.endswith("\n\nCommits the runs were made with (results.json provenance; dirty: with uncommitted "
                          f"changes):\n\n- `{commit}`: 3 runs (1 dirty)\n- not recorded: 18 runs\n")
+
+
+def test_the_tuning_trials_give_every_architecture_the_same_budget() -> None:
+    """comparison=tuning runs every architecture, the baseline too, at the same two extra
+    learning rates on seed 0 of the tuning conditions, each trial in its own committed place."""
+    cfg = composed("comparison=tuning", "arch=gru", "experiment=grid/v2_c6_o4_a4", "model.optimizer.lr=3.0e-3", hydra=True)
+    assert cfg.grid.run == "gru/lr_0.003/v2_c6_o4_a4/seed_0"
+    assert cfg.grid.results_dir == str(ROOT / "experiments" / "architectures" / "tuning" / "small")
+    params = cfg.hydra.sweeper.params
+    assert {a.strip() for a in params.arch.split(",")} == {p.stem for p in (CONF / "arch").glob("*.yaml")}
+    assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(TUNING_CONDITIONS)
+    assert str(params.seed) == "0" and "0.001" not in str(params["model.optimizer.lr"])
+
+
+def test_tuning_keeps_the_learning_rate_best_on_validation(tmp_path: Path) -> None:
+    """From the grid's real seed-0 LSTM runs as the default trial and fabricated trials beside
+    them: the kept learning rate is the one with the best mean validation accuracy, the
+    default's on a tie; a trial that differs in anything else, or runs another seed, is refused."""
+    grid, trials = ROOT / "experiments" / "results" / "small", tmp_path / "trials"
+
+    def trial(condition: str, lr: float, val: float, **config: object) -> Path:
+        run = json.loads((grid / condition / "seed_0" / "results.json").read_text())
+        run["config"]["model"]["optimizer"]["lr"] = lr
+        run["config"].update(config)
+        run["metrics"]["val_final"]["free_running"]["sentence_acc"] = val
+        out = trials / f"lr_{lr}" / condition / f"seed_{run['config']['seed']}" / "results.json"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(run))
+        return out
+
+    default = {c: json.loads((grid / c / "seed_0" / "results.json").read_text())["metrics"]["val_final"]
+               ["free_running"]["sentence_acc"] for c in TUNING_CONDITIONS}
+    trial(TUNING_CONDITIONS[0], 3e-4, default[TUNING_CONDITIONS[0]] + 0.2)
+    table = build_tuning_table([trials], [grid])
+    assert table.chosen("lstm") is None and "not all run" in table.markdown()  # one condition missing
+    trial(TUNING_CONDITIONS[1], 3e-4, default[TUNING_CONDITIONS[1]] - 0.1)  # mean +0.05: better
+    for condition in TUNING_CONDITIONS:
+        trial(condition, 3e-3, default[condition])  # a tie with the default
+    table = build_tuning_table([trials], [grid])
+    assert table.learning_rates == [3e-4, 1e-3, 3e-3]
+    assert table.score("lstm", 3e-4) == pytest.approx(sum(default.values()) / 2 + 0.05)
+    assert table.chosen("lstm") == 3e-4
+    assert all(p.is_file() for p in table.write(tmp_path / "table"))
+    assert "| 0.0003 |" in (tmp_path / "table" / "tuning_table.md").read_text()
+    trial(TUNING_CONDITIONS[0], 3e-4, default[TUNING_CONDITIONS[0]])  # back below the default
+    assert build_tuning_table([trials], [grid]).chosen("lstm") == 1e-3  # the 3e-3 tie keeps the default
+    bad = trial(TUNING_CONDITIONS[0], 1e-2, 0.5, experiment_name="x", data={**json.loads(
+        (grid / TUNING_CONDITIONS[0] / "seed_0" / "results.json").read_text())["config"]["data"], "batch_size": 3})
+    with pytest.raises(ValueError, match="data.batch_size"):
+        build_tuning_table([trials], [grid])
+    bad.unlink()
+    trial(TUNING_CONDITIONS[0], 1e-2, 0.5, seed=1)
+    with pytest.raises(ValueError, match="not seed 1"):
+        build_tuning_table([trials], [grid])
 
 
 def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:

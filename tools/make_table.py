@@ -15,7 +15,11 @@ The architecture comparison (rows architectures, columns its six conditions, Wel
 against the study's LSTM, whose runs are the grid's):
 
     python tools/make_table.py experiments/results/small \
-        --architectures experiments/architectures/results/small --out experiments/architectures/tables/small
+        --architectures experiments/architectures/results/small --out experiments/architectures/tables/small \
+        --tuning experiments/architectures/tuning/small
+
+--tuning adds the tuning trials' table and figure (mmlang.reporting.tuning: the learning rate each
+architecture keeps, chosen on validation only).
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ import argparse
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.study_table import build_table
+from mmlang.reporting.tuning import build_tuning_table
 
 
 def main() -> None:
@@ -34,8 +39,16 @@ def main() -> None:
     parser.add_argument("--out", default="outputs/study_table", help="folder for the tables and figures")
     parser.add_argument("--architectures", nargs="+", metavar="FOLDER",
                         help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
+    parser.add_argument("--tuning", nargs="+", metavar="FOLDER",
+                        help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
     args = parser.parse_args()
+    if args.tuning and not args.architectures:
+        parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
     if args.architectures:
+        if args.tuning:
+            tuning = build_tuning_table(args.tuning, [*args.architectures, *args.runs])
+            print(tuning.markdown())
+            print("tuning -> " + ", ".join(map(str, tuning.write(args.out))))
         comparison = build_architecture_table(args.architectures, args.runs)
         written = comparison.write(args.out)
         print(comparison.markdown())

@@ -354,8 +354,13 @@ GRID_EXPERIMENTS: tuple[str, ...] = STUDY_CONDITIONS + tuple(NO_JOINTS_PREFIX + 
 #: conf/comparison/small.yaml runs them in this order, its table shows them in study order.
 COMPARISON_CONDITIONS: tuple[str, ...] = ("v1_c1_o4_a4", "v2_c6_o4_a4", "v1_c1_o9_notx_a4", "v1_c6_o4_a4",
                                           "v1_c1_o9_x_a4", "v2_c1_o9_notx_a4")
-#: What ``${mmlang.sweep:<name>}`` lists (conf/grid/small.yaml, conf/comparison/small.yaml).
-SWEEPS: dict[str, tuple[str, ...]] = {"grid": GRID_EXPERIMENTS, "comparison": COMPARISON_CONDITIONS}
+#: The comparison's tuning conditions (conf/comparison/tuning.yaml): of its six, the two whose
+#: validation accuracy is far from the ceiling for every architecture (on the four V1 ones most
+#: reach 92-100 %, so validation cannot tell trials apart there).
+TUNING_CONDITIONS: tuple[str, ...] = ("v2_c6_o4_a4", "v2_c1_o9_notx_a4")
+#: What ``${mmlang.sweep:<name>}`` lists (conf/grid/small.yaml, conf/comparison/).
+SWEEPS: dict[str, tuple[str, ...]] = {"grid": GRID_EXPERIMENTS, "comparison": COMPARISON_CONDITIONS,
+                                      "tuning": TUNING_CONDITIONS}
 
 
 def condition_label(name: str) -> str:

@@ -1,0 +1,139 @@
+"""The architecture comparison's tuning budget, judged on validation only: every architecture
+gets the same trials (conf/comparison/tuning.yaml: Adam's learning rate 3e-4 and 3e-3 beside
+its YAML's 1e-3), on seed 0 of the tuning conditions (``TUNING_CONDITIONS``). An architecture
+keeps the learning rate whose mean final validation sentence accuracy over those conditions is
+highest; on a tie, its YAML's. No test set is read here.
+
+The trial at the YAML's learning rate is the comparison's own seed-0 run (the grid's, for the
+LSTM); every other trial must equal it in config but for the learning rate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
+from mmlang.reporting.architecture_table import BASELINE, architecture_of
+from mmlang.reporting.repeats import differing_keys, load_runs
+from mmlang.reporting.study_table import MODE, result_files, uses_joints
+from mmlang.visualize import accuracy_heatmap
+
+#: The one setting the trials vary.
+TRIAL_KEY = "model.optimizer.lr"
+#: The seed every trial runs.
+TRIAL_SEED = 0
+TABLE_FILE, FIGURE_FILE = "tuning_table.md", "tuning_validation.png"
+
+
+def learning_rate(run: dict[str, Any]) -> float:
+    return float(run["config"]["model"]["optimizer"]["lr"])
+
+
+@dataclass(frozen=True)
+class TuningTable:
+    """Final validation sentence accuracy per (architecture, learning rate, condition)."""
+
+    val: dict[tuple[str, float, str], float]
+    default_lr: dict[str, float]  # each architecture's YAML learning rate
+    val_episodes: tuple[int, ...]  # the validation sets' sizes seen
+
+    @property
+    def architectures(self) -> list[str]:
+        return sorted({a for a, _, _ in self.val}, key=lambda a: (a != BASELINE, a))
+
+    @property
+    def learning_rates(self) -> list[float]:
+        return sorted({lr for _, lr, _ in self.val})
+
+    def score(self, arch: str, lr: float) -> float | None:
+        """Mean validation accuracy over the tuning conditions; None until every one has run."""
+        values = [self.val.get((arch, lr, c)) for c in TUNING_CONDITIONS]
+        return None if None in values else sum(values) / len(values)
+
+    def chosen(self, arch: str) -> float | None:
+        """The learning rate the architecture keeps; None until all its trials have run."""
+        scores = {lr: self.score(arch, lr) for lr in self.learning_rates}
+        if None in scores.values():
+            return None
+        best = max(scores.values())
+        return self.default_lr[arch] if scores.get(self.default_lr[arch]) == best else max(scores, key=scores.get)
+
+    def markdown(self) -> str:
+        header = ["architecture", *(f"lr {lr:g}" for lr in self.learning_rates), "kept"]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for arch in self.architectures:
+            cells = []
+            for lr in self.learning_rates:
+                parts = [f"{100 * v:.1f}" if (v := self.val.get((arch, lr, c))) is not None else "–"
+                         for c in TUNING_CONDITIONS]
+                score = self.score(arch, lr)
+                cells.append(" / ".join(parts) + (f" → **{100 * score:.1f}**" if score is not None else ""))
+            kept = self.chosen(arch)
+            lines.append(f"| {arch} | " + " | ".join(cells) + f" | {'not all run' if kept is None else f'{kept:g}'} |")
+        labels = " / ".join(condition_label(c) for c in TUNING_CONDITIONS)
+        sizes = "/".join(map(str, self.val_episodes))
+        lines += ["", f"Cells: final validation sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes "
+                      f"per set) on {labels} → their mean, which picks the kept learning rate (the YAML's on a tie). "
+                      "No test set is read."]
+        return "\n".join(lines) + "\n"
+
+    def plot(self, path: str | Path) -> Path:
+        values = [[self.score(a, lr) if self.score(a, lr) is not None else math.nan for lr in self.learning_rates]
+                  for a in self.architectures]
+        texts = [[f"{100 * v:.1f}{' kept' if lr == self.chosen(a) else ''}" if not math.isnan(v) else "not run"
+                  for lr, v in zip(self.learning_rates, row)] for a, row in zip(self.architectures, values)]
+        return accuracy_heatmap(path, self.architectures, [f"lr {lr:g}" for lr in self.learning_rates], values, texts,
+                                "tuning: mean validation sentence accuracy over " +
+                                ", ".join(condition_label(c) for c in TUNING_CONDITIONS))
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / TABLE_FILE).write_text(self.markdown())
+        return [out / TABLE_FILE, self.plot(out / FIGURE_FILE)]
+
+
+def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Path]) -> TuningTable:
+    """The trials under ``trials`` (conf/comparison/tuning.yaml's runs) beside the seed-0 runs of
+    the tuning conditions under ``defaults`` (the comparison's and the grid's results, at each
+    architecture's YAML learning rate). Refuses a trial at another seed, a trial run twice, and a
+    trial whose config differs from its default run's in anything but the learning rate."""
+    trial_files, default_files = result_files(trials), result_files(defaults)
+    defaults_of: dict[tuple[str, str], tuple[Path, dict[str, Any]]] = {}
+    for file, run in zip(default_files, load_runs(default_files)):
+        condition = run["config"]["data"]["condition"]["name"]
+        if condition in TUNING_CONDITIONS and run["config"]["seed"] == TRIAL_SEED and uses_joints(run["config"]):
+            defaults_of[(architecture_of(run), condition)] = (file, run)
+    val: dict[tuple[str, float, str], float] = {}
+    seen: dict[tuple[str, float, str], Path] = {}
+    sizes: set[int] = set()
+
+    def add(file: Path, run: dict[str, Any]) -> None:
+        key = (architecture_of(run), learning_rate(run), run["config"]["data"]["condition"]["name"])
+        if key in seen:
+            raise ValueError(f"{file} and {seen[key]} are both the trial {key}: pass each run once")
+        seen[key] = file
+        val[key] = run["metrics"]["val_final"][MODE]["sentence_acc"]
+        sizes.add(int(run["metrics"]["val_final"][MODE]["n_sentences"]))
+
+    for file, run in defaults_of.values():
+        add(file, run)
+    for file, run in zip(trial_files, load_runs(trial_files)):
+        arch, condition = architecture_of(run), run["config"]["data"]["condition"]["name"]
+        if run["config"]["seed"] != TRIAL_SEED or condition not in TUNING_CONDITIONS:
+            raise ValueError(f"{file}: a tuning trial runs seed {TRIAL_SEED} of {', '.join(TUNING_CONDITIONS)}, "
+                             f"not seed {run['config']['seed']} of {condition}")
+        if (arch, condition) not in defaults_of:
+            raise ValueError(f"{file}: no seed-{TRIAL_SEED} run of {arch} on {condition} among the defaults to compare "
+                             "it with: pass the comparison's and the grid's results too")
+        default_file, default = defaults_of[(arch, condition)]
+        differ = differing_keys(default, run, (TRIAL_KEY,))
+        if differ:
+            raise ValueError(f"{file} differs from {default_file} in {differ[:5]}; a trial may differ only in {TRIAL_KEY}")
+        add(file, run)
+    default_lr = {arch: learning_rate(run) for (arch, _), (_, run) in defaults_of.items()}
+    return TuningTable(val, default_lr, tuple(sorted(sizes)))
