@@ -19,3 +19,14 @@ def _sweep(name: str) -> str:
 # ``${mmlang.sweep:grid}`` in the sweep configs: the experiments a sweep runs, from the study's
 # naming scheme (mmlang.data.conditions). Hydra's sweeper resolves it when it is instantiated.
 OmegaConf.register_new_resolver("mmlang.sweep", _sweep, replace=True)
+
+
+def _analysis_dir(run: str | None, otherwise: str) -> str:
+    from mmlang.analysis.runs import analysis_dir
+
+    return analysis_dir(run, otherwise)
+
+
+# ``${mmlang.analysis_dir:${analysis.run},<otherwise>}`` in conf/analyze.yaml: a finished run's
+# analysis goes to its own folder under experiments/analysis/ (mmlang.analysis.runs).
+OmegaConf.register_new_resolver("mmlang.analysis_dir", _analysis_dir, replace=True)

@@ -83,6 +83,16 @@ SERIES_COLOURS = ("steelblue", "darkorange", "seagreen", "slategrey", "orchid", 
                   "saddlebrown", "olive", "navy", "black")
 
 
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """Lay out ``fig``, write it to ``path`` (its folder made) and close it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def accuracy_bars(path: str | Path, labels: Sequence[str], values: Sequence[float], texts: Sequence[str],
                   ylabel: str, errors: Sequence[float] | None = None) -> Path:
     """A bar per label (accuracies in 0..1, nan drawn as 0), its text above it, optional error bars."""
@@ -95,8 +105,6 @@ def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mappi
     unnamed series); a nan value draws no bar, so its text (e.g. "missing") says why."""
     if len(series) > len(SERIES_COLOURS):
         raise ValueError(f"{len(series)} series, but colours for {len(SERIES_COLOURS)}: draw fewer per figure")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     width = 0.8 / len(series)
     with_errors = any(s.errors for s in series.values())
     vertical = len(series) > 1  # texts of narrow side-by-side bars would overlap
@@ -116,18 +124,13 @@ def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mappi
     ax.set_ylabel(ylabel)
     if any(series):  # many series: beside the axes, where it covers no bar
         ax.legend(fontsize=8, **({"loc": "upper right"} if len(series) <= 4 else {"loc": "upper left", "bbox_to_anchor": (1.0, 1.0)}))
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def accuracy_heatmap(path: str | Path, rows: Sequence[str], columns: Sequence[str],
                      values: Sequence[Sequence[float]], texts: Sequence[Sequence[str]], title: str) -> Path:
     """Accuracies in 0..1 as a rows x columns grid, each cell's text written in it; nan cells
     are grey (their text says why)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     grid = np.ma.masked_invalid(np.asarray(values, dtype=float))
     missing = np.ma.getmaskarray(grid)
     cmap = plt.get_cmap("viridis").with_extremes(bad="lightgrey")
@@ -141,17 +144,12 @@ def accuracy_heatmap(path: str | Path, rows: Sequence[str], columns: Sequence[st
     ax.set_yticks(range(len(rows)), rows, fontsize=7)
     ax.set_title(title, fontsize=9)
     fig.colorbar(image, ax=ax, fraction=0.03)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def confusion_matrix_figure(path: str | Path, confusion: Any, labels: Sequence[str], title: str) -> Path:
     """A ``[target, predicted]`` count matrix as a heatmap, each row normalised to rates (how
     often each target is said as each label)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     counts = np.asarray(confusion, dtype=np.float64)
     rates = counts / np.maximum(counts.sum(axis=1, keepdims=True), 1)
     fig, ax = plt.subplots(figsize=(8, 7))
@@ -162,7 +160,4 @@ def confusion_matrix_figure(path: str | Path, confusion: Any, labels: Sequence[s
     ax.set_ylabel("target word")
     ax.set_title(title)
     fig.colorbar(image, ax=ax, fraction=0.046)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

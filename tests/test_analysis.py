@@ -15,8 +15,9 @@ from helpers import compose_run, run_cli
 from test_architectures import ARCHITECTURES, build, fabricated_batch
 from mmlang.analysis import PHASES, Recording, factorization, phase_masks
 from mmlang.analysis.pipeline import analyze, build_for_analysis
-from mmlang.analysis.probes import probe_rows
+from mmlang.analysis.probes import distractor_probes, probe_rows
 from mmlang.analysis.states import record
+from mmlang.analysis.summary import AnalysisSummary, RunAnalysis, summarize
 from mmlang.data.conditions import VAL
 from mmlang.keys import INTERACTION, LENGTH, MASK, WORD
 from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, SLOT_OF_WORD, SLOTS, WORD_ID
@@ -62,6 +63,29 @@ def test_a_probe_reads_a_planted_factor_and_an_absent_one_at_chance() -> None:
     assert obj.accuracy[VAL] > 0.95 and obj.frames[VAL] == 800 and obj.train_frames == 400
     assert colour.chance == 0.25 and abs(colour.accuracy[VAL] - 0.25) < 0.08
     assert action.accuracy[VAL] == 1.0 and action.chance == 1.0  # one action: nothing to tell apart
+
+
+def test_distractor_probes_read_the_other_object_s_words_where_the_state_holds_them() -> None:
+    """V2 scenes: the state holds the target's colour and the distractor's object, not the
+    distractor's colour (drawn independently): the distractor's object is read at > 95 %, its
+    colour at chance, on the frames where the network is about to say the target's."""
+    def split(episodes: int) -> tuple[Recording, torch.Tensor]:
+        colours, others, objects = (torch.randint(0, 4, (episodes,)) for _ in range(3))
+        state = 0.5 * torch.randn(episodes, 12)
+        state[:, :4] += 3 * torch.nn.functional.one_hot(colours, 4)
+        state[:, 4:8] += 3 * torch.nn.functional.one_hot(objects, 4)
+        interaction = torch.stack([words_of(ACTION_WORDS, torch.zeros(episodes, dtype=torch.long)),
+                                   words_of(COLOUR_WORDS, colours), words_of(OBJECT_WORDS[4:], others)], dim=1)
+        distractor = torch.stack([words_of(COLOUR_WORDS[4:], torch.randint(0, 2, (episodes,))),
+                                  words_of(OBJECT_WORDS, objects)], dim=1)
+        return fabricated(state, interaction, frames=2), distractor
+
+    (train, train_d), (val, val_d) = split(200), split(400)
+    colour, obj = distractor_probes(train, {VAL: val}, "core", {"train": train_d, VAL: val_d}, steps=200)
+    assert (colour.slot, obj.slot) == ("distractor_colour", "distractor_object")
+    assert obj.accuracy[VAL] > 0.95 and colour.chance == 0.5 and abs(colour.accuracy[VAL] - 0.5) < 0.08
+    target_colour = probe_rows(train, {VAL: val}, "core", lambda r: r.phase["before_colour"], steps=200)[1]
+    assert target_colour.accuracy[VAL] > 0.95
 
 
 def test_factorization_tells_an_additive_code_from_a_combination_code() -> None:
@@ -175,8 +199,56 @@ def test_the_tool_analyses_a_tiny_run(arch: str, attention: bool, tiny_runs: dic
     assert sorted(analysis["figures"]) == sorted(f"figures/{f}" for f in figures)
 
 
+def test_a_finished_run_whose_checkpoint_is_gone_is_retrained_and_checked(tiny_runs: dict[str, Path],
+                                                                         tmp_path: Path) -> None:
+    """analysis.run names a run by its results.json; with its outputs gone, the run is retrained
+    from the recorded config into analysis.retrained_dir (same seed: the same network, so the
+    same numbers), analysed; a second analysis reuses the retrained checkpoint, and one whose
+    analysis.json is already written is skipped."""
+    out = tiny_runs["lstm"].parent.parent
+    finished = tmp_path / "committed" / "seed_0"
+    finished.mkdir(parents=True)
+    (finished / "results.json").write_text((out / "results.json").read_text().replace(str(out), str(tmp_path / "gone")))
+    overrides = [f"analysis.run={finished}", f"analysis.retrained_dir={tmp_path / 'retrained'}", *QUICK_ANALYSIS]
+    analysis = analyze(compose_run(tmp_path / "analysis", tmp_path / "unused", *overrides, config_name="analyze"))
+    retrained = next((tmp_path / "retrained").rglob("last.ckpt"))
+    assert analysis["checkpoint"] == str(retrained) and not (tmp_path / "gone").exists()
+    reproduced = analysis["retrained"]["test_generalization_v1"]["frame_acc"]
+    assert reproduced["retrained"] == reproduced["recorded"] > 0
+    assert (tmp_path / "analysis" / "analysis.json").is_file()
+    stamp = retrained.stat().st_mtime_ns
+    again = analyze(compose_run(tmp_path / "again", tmp_path / "unused", *overrides, config_name="analyze"))
+    assert again["checkpoint"] == str(retrained) and retrained.stat().st_mtime_ns == stamp
+    summary = summarize([tmp_path / "analysis"])
+    (row,) = summary.runs
+    recorded = json.loads((finished / "results.json").read_text())["metrics"]["test_generalization_v1"]["free_running"]
+    core = analysis["probes"]["core"]["phases"]
+    assert row.retrained and row.said == {s: recorded[f"slot_acc/{s}"] for s in SLOTS}
+    assert row.decodable == {s: core[f"before_{s}"][s]["accuracy"]["test_generalization_v1"] for s in SLOTS}
+    assert row.distractor == {} and summary.correlation("action") is None  # V1; one run
+    assert all(p.is_file() for p in summary.write(tmp_path / "summary"))
+    written = (tmp_path / "again" / "analysis.json").stat().st_mtime_ns
+    assert analyze(compose_run(tmp_path / "again", tmp_path / "unused", *overrides, config_name="analyze")) == again
+    assert (tmp_path / "again" / "analysis.json").stat().st_mtime_ns == written  # done: skipped
+
+
+def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
+    """Spearman's rho over runs: +1 where generalization rises with a factor's decodability,
+    per architecture and over all runs; none under four runs."""
+    def run(arch: str, k: int) -> RunAnalysis:
+        level = {s: 0.2 * k for s in SLOTS}
+        return RunAnalysis(arch, "v1_c1_o4_a4", k, 0.1 * k + (0.5 if arch == "b" else 0), level, level,
+                           dict.fromkeys(SLOTS, "core"), dict.fromkeys(SLOTS, None), {}, False)
+
+    summary = AnalysisSummary([run("a", k) for k in range(4)] + [run("b", k) for k in range(3)])
+    rho, p, n = summary.correlation("object", "a")
+    assert rho == pytest.approx(1.0) and n == 4 and summary.correlation("object", "b") is None
+    assert summary.correlation("action")[2] == 7 and "- a, object: rho = 1.00" in summary.markdown()
+
+
 @pytest.mark.parametrize("overrides, message", [
-    ([], "give ckpt_path"),
+    ([], "give exactly one"),
+    (["ckpt_path={ckpt}", "analysis.run=experiments/results/small/v1_c1_o4_a4/seed_0"], "give exactly one"),
     (["ckpt_path=/no/such/file.ckpt"], "is not a file"),
     (["ckpt_path={ckpt}", "analysis.sets=[train,val,test_generalisation_v1]"],
      r"analysis.sets=\['train', 'val', 'test_generalisation_v1'\]: name each set once, from train, val, test_constant_v1"),

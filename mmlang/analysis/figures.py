@@ -15,7 +15,7 @@ from torch import Tensor
 from mmlang.analysis.probes import SlotProbe
 from mmlang.analysis.states import Recording
 from mmlang.language import SLOTS, VOCABULARY
-from mmlang.visualize import SERIES_COLOURS, contact_sheet, plt
+from mmlang.visualize import SERIES_COLOURS, contact_sheet, plt, save_figure
 
 
 def principal_components(train: Tensor, points: Sequence[Tensor], components: int = 2) -> list[np.ndarray]:
@@ -30,8 +30,6 @@ def pca_figure(path: str | Path, recordings: Mapping[str, Recording], train: str
     """One point per episode (its state at ``phase``, the first such frame), on the principal
     axes of the ``train`` set's points: four panels coloured by action, colour, object and by
     whether the interaction is trained or held out."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     rows = {name: _first_per_episode(r, r.phase[phase]) for name, r in recordings.items()}
     points = principal_components(rows[train][0], [states for states, _ in rows.values()])
     xy = np.concatenate(points)
@@ -52,10 +50,7 @@ def pca_figure(path: str | Path, recordings: Mapping[str, Recording], train: str
     axes[0].set_ylabel("PC 2", fontsize=8)
     fig.suptitle(f"{state} state at {phase} ({', '.join(f'{n}: {len(l)}' for n, (_, l) in rows.items())} episodes)",
                  fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _first_per_episode(recording: Recording, rows: Tensor) -> tuple[Tensor, Tensor]:
@@ -69,8 +64,6 @@ def _first_per_episode(recording: Recording, rows: Tensor) -> tuple[Tensor, Tens
 def curve_figure(path: str | Path, curve: Mapping[int, Sequence[SlotProbe]], state: str) -> Path:
     """Each factor's probe accuracy (one panel per factor) at each frame offset from the
     sentence's first word, one line per scored set; chance dotted, the first word at 0."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     offsets = sorted(curve)
     sets = list(next(iter(curve.values()))[0].accuracy)
     fig, axes = plt.subplots(1, len(SLOTS), figsize=(15, 3.6), sharey=True)
@@ -85,10 +78,7 @@ def curve_figure(path: str | Path, curve: Mapping[int, Sequence[SlotProbe]], sta
         ax.set_ylim(0, 1.05)
     axes[0].set_ylabel(f"probe accuracy ({state} state)", fontsize=8)
     axes[-1].legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def attention_overlay(frames: np.ndarray, weights: Tensor, cell_boxes: Tensor) -> np.ndarray:

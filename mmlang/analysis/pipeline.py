@@ -14,12 +14,15 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from tqdm import tqdm
 
 from mmlang.analysis.figures import attention_sheet, curve_figure, pca_figure
-from mmlang.analysis.probes import as_json, curve_probes, factorization, factorization_summary, phase_probes
+from mmlang.analysis.probes import (as_json, curve_probes, distractor_probes, factorization, factorization_summary,
+                                    phase_probes)
+from mmlang.analysis.runs import RunCheckpoint, run_checkpoint
 from mmlang.analysis.states import PHASES, Recording, record
 from mmlang.callbacks import ConfigInCheckpoint
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL
 from mmlang.data.datamodule import StudyDataModule
-from mmlang.keys import PIXELS, TARGET_KEYS
+from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
+from mmlang.language import NA
 from mmlang.language import Interaction
 from mmlang.models import LanguageLearner
 from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
@@ -33,6 +36,9 @@ DATA_SOURCES = ("run", "config")
 def check_settings(cfg: DictConfig) -> list[str]:
     """The analysed sets, after refusing settings that cannot work (before any slow step)."""
     settings = cfg.analysis
+    if (cfg.ckpt_path is None) == (settings.run is None):
+        raise ConfigError(f"ckpt_path={cfg.ckpt_path} analysis.run={settings.run}: give exactly one, a checkpoint "
+                          "(ckpt_path=<file.ckpt>) or a finished run's folder (analysis.run=<folder with results.json>)")
     sets = list(settings.sets)
     unknown = [s for s in sets if s not in SPLITS]
     if unknown or len(set(sets)) < len(sets):
@@ -60,10 +66,11 @@ def run_config(checkpoint: Path) -> dict[str, Any]:
                       "give analysis.data=config with the run's data overrides (e.g. experiment=<its experiment>)")
 
 
-def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModule, Path]:
+def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModule, RunCheckpoint]:
     """The checkpoint's model, weights loaded, and the DataModule of the analysed sets."""
     sets = check_settings(cfg)
-    path = checkpoint_to_load(cfg)
+    checkpoint = RunCheckpoint(checkpoint_to_load(cfg), None) if cfg.ckpt_path else run_checkpoint(cfg.analysis.run, cfg.analysis.retrained_dir)
+    path = checkpoint.path
     saved = read_checkpoint(path).get(ConfigInCheckpoint.KEY)
     with open_dict(cfg):
         if saved is not None:
@@ -73,18 +80,24 @@ def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModul
         cfg.data.test_sets = [s for s in sets if s in TEST_SPLITS]
         cfg.data.report_training_sets = False
     model = build_model(cfg)
-    checkpoint = check_checkpoint_fits(path, model, OmegaConf.to_container(cfg.model, resolve=True))
-    model.load_state_dict(checkpoint["state_dict"])
+    state = check_checkpoint_fits(path, model, OmegaConf.to_container(cfg.model, resolve=True))
+    model.load_state_dict(state["state_dict"])
     datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
                             features=model.cached_features())
-    return model.to(cfg.analysis.device), datamodule, path
+    return model.to(cfg.analysis.device), datamodule, checkpoint
 
 
 def analyze(cfg: DictConfig) -> dict[str, Any]:
-    """Everything ``python tools/analyze.py`` does; returns what analysis.json holds."""
-    model, datamodule, path = build_for_analysis(cfg)
-    settings, sets = cfg.analysis, list(cfg.analysis.sets)
+    """Everything ``python tools/analyze.py`` does; returns what analysis.json holds. A finished
+    run's analysis (``analysis.run``) that is already in its folder is not redone: a sweep over
+    runs resumes where it stopped (delete the analysis.json to redo one)."""
     out = Path(cfg.paths.output_dir)
+    if cfg.analysis.run is not None and (out / "analysis.json").is_file():
+        check_settings(cfg)
+        log.info("analysis: %s is done (%s), skipped", cfg.analysis.run, out / "analysis.json")
+        return json.loads((out / "analysis.json").read_text())
+    model, datamodule, checkpoint = build_for_analysis(cfg)
+    settings, sets = cfg.analysis, list(cfg.analysis.sets)
     datamodule.prepare_data()  # missing splits and features, as training would make them
     recordings: dict[str, Recording] = {}
     for name in tqdm(sets, desc="recording the free-running state", unit="set"):
@@ -92,11 +105,19 @@ def analyze(cfg: DictConfig) -> dict[str, Any]:
     train, scored = recordings[TRAIN], {n: r for n, r in recordings.items() if n != TRAIN}
     held_out = {i.ids for i in datamodule.condition.held_out}
     offsets = range(-settings.offsets.before, settings.offsets.after)
+    # The distractor's words where every scene of a set has one (V2); none when train has none.
+    distractors = {n: d for n in sets if not bool(((d := datamodule.data[n][DISTRACTOR].clone()) == NA).any())}
+    if TRAIN not in distractors:
+        distractors = {}
     probes, scores, figures = {}, {}, []
     for state in tqdm(list(train.states), desc="probing the states", unit="state"):
         phases = phase_probes(train, scored, state, settings.steps, settings.motion_every)
         curve = curve_probes(train, scored, state, offsets, settings.steps)
         probes[state] = {"phases": as_json(phases), "frames": as_json(curve)}
+        if distractors:
+            with_one = {n: r for n, r in scored.items() if n in distractors}
+            probes[state]["distractor"] = as_json({"before": distractor_probes(train, with_one, state, distractors,
+                                                                               settings.steps)})["before"]
         by_phase = factorization(phases)
         scores[state] = {"summary": factorization_summary(by_phase), "by_phase": by_phase}
         figures.append(curve_figure(out / "figures" / f"probe_frames_{state}.png", curve, state))
@@ -107,7 +128,8 @@ def analyze(cfg: DictConfig) -> dict[str, Any]:
                                        _attention_episodes(datamodule, scored, encoder, settings.attention_episodes),
                                        model.encoders[encoder].backbone.cell_boxes()))
     analysis = {
-        "checkpoint": str(path), "architecture": type(model).__name__, "condition": datamodule.condition.name,
+        "checkpoint": str(checkpoint.path), "run": cfg.analysis.run, "retrained": checkpoint.retrained,
+        "architecture": type(model).__name__, "condition": datamodule.condition.name,
         "sets": {n: {"episodes": len(r.interaction), "frames": len(r.episode)} for n, r in recordings.items()},
         "states": {n: s.shape[1] for n, s in train.states.items()},
         "attention": list(train.attention), "internals": {n: v.tolist() for n, v in train.constants.items()},

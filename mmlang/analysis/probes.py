@@ -26,10 +26,12 @@ from dataclasses import asdict, dataclass
 from torch import Tensor
 
 from mmlang.analysis.states import PHASES, Recording
-from mmlang.data.conditions import TEST_SPLITS, VAL
+from mmlang.data.conditions import TEST_SPLITS, TRAIN, VAL
 from mmlang.language import SLOTS, VOCABULARY
 from mmlang.metrics.probe import HELD_OUT, FrameSample, fit_probe, probe_accuracy
 
+#: The distractor's words a V2 scene records (``keys.DISTRACTOR``), in its column order.
+DISTRACTOR_FACTORS: tuple[str, ...] = ("colour", "object")
 #: The sets whose interactions are all held out of training.
 GENERALIZATION_SETS: tuple[str, ...] = tuple(s for s in TEST_SPLITS if "generalization" in s)
 
@@ -58,13 +60,34 @@ def probe_rows(train: Recording, scored: Mapping[str, Recording], state: str,
     each ``scored`` set."""
     fitted_on = sample(train, state, select(train))
     samples = {name: sample(r, state, select(r)) for name, r in scored.items()}
+    return [_probe(slot, fitted_on, samples, column, steps) for column, slot in enumerate(SLOTS)]
+
+
+def _probe(name: str, fitted_on: FrameSample, samples: Mapping[str, FrameSample], column: int,
+           steps: int) -> SlotProbe:
+    """The probe of label ``column`` fitted on ``fitted_on``, scored on each of ``samples``."""
+    classifier, weight_decay = fit_probe(fitted_on, column, len(VOCABULARY), steps)
+    accuracy = {set_name: probe_accuracy(classifier, s.features, s.words[:, column]) if len(s.words) else None
+                for set_name, s in samples.items()}
+    return SlotProbe(name, accuracy, {set_name: len(s.words) for set_name, s in samples.items()},
+                     len(fitted_on.words), 1 / len(fitted_on.words[:, column].unique()), weight_decay)
+
+
+def distractor_probes(train: Recording, scored: Mapping[str, Recording], state: str,
+                      distractors: Mapping[str, Tensor], steps: int) -> list[SlotProbe]:
+    """In scenes with a distractor (V2): probes of the distractor's colour and object
+    (``distractors[set]``: ``[episodes, 2]`` word ids) at ``before_colour`` and ``before_object``,
+    the frames from which the network has to say the target's. Beside the target's probes at
+    the same frames, they say which object's words the state holds there. ``distractors`` has
+    train and every scored set."""
     probes = []
-    for column, slot in enumerate(SLOTS):
-        classifier, weight_decay = fit_probe(fitted_on, column, len(VOCABULARY), steps)
-        accuracy = {name: probe_accuracy(classifier, s.features, s.words[:, column]) if len(s.words) else None
-                    for name, s in samples.items()}
-        probes.append(SlotProbe(slot, accuracy, {name: len(s.words) for name, s in samples.items()},
-                                len(fitted_on.words), 1 / len(fitted_on.words[:, column].unique()), weight_decay))
+    for column, factor in enumerate(DISTRACTOR_FACTORS):
+        def pick(r: Recording, set_name: str) -> FrameSample:
+            rows = r.phase[f"before_{factor}"]
+            return FrameSample(r.states[state][rows], distractors[set_name][r.episode[rows]], r.episode[rows])
+
+        samples = {name: pick(r, name) for name, r in scored.items()}
+        probes.append(_probe(f"distractor_{factor}", pick(train, TRAIN), samples, column, steps))
     return probes
 
 
