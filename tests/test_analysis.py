@@ -221,9 +221,9 @@ def test_a_finished_run_whose_checkpoint_is_gone_is_retrained_and_checked(tiny_r
     assert again["checkpoint"] == str(retrained) and retrained.stat().st_mtime_ns == stamp
     summary = summarize([tmp_path / "analysis"])
     (row,) = summary.runs
-    recorded = json.loads((finished / "results.json").read_text())["metrics"]["test_generalization_v1"]["free_running"]
+    reproduced = analysis["retrained"]["test_generalization_v1"]
     core = analysis["probes"]["core"]["phases"]
-    assert row.retrained and row.said == {s: recorded[f"slot_acc/{s}"] for s in SLOTS}
+    assert row.retrained and row.said == {s: reproduced[f"slot_acc/{s}"]["retrained"] for s in SLOTS}
     assert row.decodable == {s: core[f"before_{s}"][s]["accuracy"]["test_generalization_v1"] for s in SLOTS}
     assert row.distractor == {} and summary.correlation("action") is None  # V1; one run
     assert all(p.is_file() for p in summary.write(tmp_path / "summary"))

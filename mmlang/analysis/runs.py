@@ -15,6 +15,7 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from mmlang.files import PROJECT_ROOT, anchored, read_json
+from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
 from mmlang.reporting.repeats import normalized_config
 from mmlang.reporting.study_table import MODE
@@ -92,12 +93,12 @@ def _relocate(node: Any, old: str, new: str) -> Any:
     return new + node[len(old):] if isinstance(node, str) and node.startswith(old) else node
 
 
-#: What the retraining is checked on: free-running sentence and frame accuracy.
-REPRODUCED = ("sentence_acc", "frame_acc")
+#: What the retraining is checked on (free-running), and what the summary reads of the analysed network.
+REPRODUCED = ("sentence_acc", "frame_acc", *(f"slot_acc/{slot}" for slot in SLOTS))
 
 
 def _reproduction(recorded: dict[str, Any], retrained: dict[str, Any]) -> dict[str, Any]:
     """``{set: {metric: {recorded, retrained}}}`` for the ``REPRODUCED`` metrics, free-running."""
-    sets = [s for s in recorded["metrics"] if s in retrained["metrics"] and MODE in recorded["metrics"][s]]
+    sets = [s for s in recorded["metrics"] if MODE in recorded["metrics"][s] and MODE in retrained["metrics"].get(s, {})]
     return {s: {m: {"recorded": recorded["metrics"][s][MODE][m], "retrained": retrained["metrics"][s][MODE][m]}
                 for m in REPRODUCED} for s in sets}

@@ -3,7 +3,8 @@ holds on its generalization set against what the network says there, and whether
 predicts the second across conditions and architectures.
 
 Per analysis (one run, ``analysis.run``) and factor (action, colour, object):
-- ``said``: the network's own slot accuracy on the generalization set (its results.json);
+- ``said``: the network's own slot accuracy on the generalization set (its results.json, or
+  the retrained network's, recorded in analysis.json, where the run was retrained);
 - ``decodable``: the linear probe's accuracy on the same set at ``before_<factor>`` (the frame
   from which the network has to say the word), the best over the model's state modules;
 - ``factorization``: that state's factorization score (``mmlang.analysis.probes``).
@@ -63,6 +64,8 @@ def read_analysis(path: str | Path) -> RunAnalysis:
     condition = results["config"]["data"]["condition"]["name"]
     generalization = GENERALIZATION.format(v=visibility(condition))
     metrics = results["metrics"][generalization][MODE]
+    if analysis.get("retrained"):  # the analysed network is the retrained one: its own numbers
+        metrics = {k: v["retrained"] for k, v in analysis["retrained"][generalization].items()}
     decodable, state, factorization, distractor = {}, {}, {}, {}
     for factor in SLOTS:
         accuracy = {s: p["phases"][f"before_{factor}"][factor]["accuracy"][generalization]
