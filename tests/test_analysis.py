@@ -244,6 +244,7 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     rho, p, n = summary.correlation("object", "a")
     assert rho == pytest.approx(1.0) and n == 4 and summary.correlation("object", "b") is None
     assert summary.correlation("action")[2] == 7 and "- a, object: rho = 1.00" in summary.markdown()
+    assert summary.correlation("weakest", "a")[0] == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("overrides, message", [

@@ -10,7 +10,8 @@ Per analysis (one run, ``analysis.run``) and factor (action, colour, object):
 - ``factorization``: that state's factorization score (``mmlang.analysis.probes``).
 "Knows but does not say" is ``decodable`` well above ``said``. Across runs, Spearman's rank
 correlation between each factor's ``decodable`` and the sentence generalization says whether
-the representation predicts the behaviour. In V2 scenes the distractor's colour and object are
+the representation predicts the behaviour; so does the weakest factor's (a sentence needs all
+three words). In V2 scenes the distractor's colour and object are
 probed at the same frames (``distractor``), beside the target's.
 """
 
@@ -31,6 +32,8 @@ from mmlang.reporting.architecture_table import architecture_of
 from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
 from mmlang.visualize import SERIES_COLOURS, plt, save_figure
 
+#: The correlation's fourth "factor": the least decodable of the three, per run.
+WEAKEST = "weakest"
 TABLE_FILE, SCATTER_FILE, CORRELATION_FILE = "analysis_table.md", "knows_vs_says.png", "decodable_vs_generalization.png"
 
 
@@ -48,6 +51,11 @@ class RunAnalysis:
     factorization: dict[str, float | None]  # factor -> that state's factorization score
     distractor: dict[str, float]  # V2: "<factor>" -> probe accuracy of the distractor's factor (best state)
     retrained: bool
+
+    def decodability(self, factor: str) -> float:
+        """A factor's decodability, or with ``WEAKEST`` the lowest of the three (a sentence
+        needs all three words)."""
+        return min(self.decodable.values()) if factor == WEAKEST else self.decodable[factor]
 
     @property
     def label(self) -> str:
@@ -88,12 +96,13 @@ class AnalysisSummary:
     runs: list[RunAnalysis]
 
     def correlation(self, factor: str, architecture: str | None = None) -> tuple[float, float, int] | None:
-        """Spearman's (rho, two-sided p, n) between ``factor``'s decodability and sentence
-        generalization over the runs (of ``architecture``, or all); None under 4 runs."""
+        """Spearman's (rho, two-sided p, n) between ``factor``'s decodability (a slot, or
+        ``WEAKEST``) and sentence generalization over the runs (of ``architecture``, or all);
+        None under 4 runs."""
         runs = [r for r in self.runs if architecture in (None, r.architecture)]
         if len(runs) < 4:
             return None
-        result = stats.spearmanr([r.decodable[factor] for r in runs], [r.generalization for r in runs])
+        result = stats.spearmanr([r.decodability(factor) for r in runs], [r.generalization for r in runs])
         return float(result.statistic), float(result.pvalue), len(runs)
 
     def markdown(self) -> str:
@@ -111,7 +120,7 @@ class AnalysisSummary:
                       "frames (V2 only).", "", "Spearman's rank correlation of decodability with sentence "
                       "generalization:", ""]
         for architecture in (None, *sorted({r.architecture for r in self.runs})):
-            for factor in SLOTS:
+            for factor in (*SLOTS, WEAKEST):
                 found = self.correlation(factor, architecture)
                 if found is not None:
                     rho, p, n = found
@@ -136,11 +145,14 @@ class AnalysisSummary:
         return save_figure(fig, path)
 
     def plot_correlation(self, path: str | Path) -> Path:
-        """Each factor's decodability (x) against sentence generalization (y), one point per run."""
-        fig, axes = plt.subplots(1, len(SLOTS), figsize=(4.2 * len(SLOTS), 4), sharey=True)
-        for ax, factor in zip(axes, SLOTS):
+        """Each factor's decodability, and the weakest's, (x) against sentence generalization (y),
+        one point per run."""
+        factors = (*SLOTS, WEAKEST)
+        fig, axes = plt.subplots(1, len(factors), figsize=(4.2 * len(factors), 4), sharey=True)
+        for ax, factor in zip(axes, factors):
             for r in self.runs:
-                ax.scatter(r.decodable[factor], r.generalization, s=22, color=SERIES_COLOURS[0 if r.architecture == "lstm" else 1])
+                ax.scatter(r.decodability(factor), r.generalization, s=22,
+                           color=SERIES_COLOURS[0 if r.architecture == "lstm" else 1])
             found = self.correlation(factor)
             title = factor + (f": rho {found[0]:.2f} (p {found[1]:.3f}, n {found[2]})" if found else "")
             ax.set(title=title, xlabel=f"{factor} decodable (probe)", xlim=(0, 1.02), ylim=(0, 1.02))
