@@ -203,6 +203,22 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
         build_architecture_table([tmp_path], [grid])
 
 
+def test_an_architecture_at_a_tuned_learning_rate_has_a_row_of_its_own(tmp_path: Path) -> None:
+    """The tuning's kept learning rate, run on the six conditions, sits beside the YAML's."""
+    grid = ROOT / "experiments" / "results" / "small"
+    for lr in (1e-3, 3e-3):
+        for seed_dir in sorted((grid / "v1_c1_o4_a4").glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run["config"]["arch"] = {"name": "other"}
+            run["config"]["model"]["optimizer"]["lr"] = lr
+            out = tmp_path / f"lr_{lr}" / seed_dir.name / "results.json"
+            out.parent.mkdir(parents=True)
+            out.write_text(json.dumps(run))
+    table = build_architecture_table([tmp_path], [grid])
+    assert table.architectures == ["lstm", "other", "other (lr 0.003)"]
+    assert table.cells[("other (lr 0.003)", "v1_c1_o4_a4")].seeds == (0, 1, 2)
+
+
 def test_architecture_table_lists_the_commits_of_its_runs(tmp_path: Path) -> None:
     """Under the table: the commits of the runs in its cells (an architecture's and the LSTM's of
     the comparison's conditions, not the grid's other runs) with their number of runs, dirty
@@ -243,7 +259,8 @@ def test_the_tuning_trials_give_every_architecture_the_same_budget() -> None:
 def test_tuning_keeps_the_learning_rate_best_on_validation(tmp_path: Path) -> None:
     """From the grid's real seed-0 LSTM runs as the default trial and fabricated trials beside
     them: the kept learning rate is the one with the best mean validation accuracy, the
-    default's on a tie; a trial that differs in anything else, or runs another seed, is refused."""
+    default's on a tie; a trial that differs in anything else is refused, a run of another seed
+    is no trial."""
     grid, trials = ROOT / "experiments" / "results" / "small", tmp_path / "trials"
 
     def trial(condition: str, lr: float, val: float, **config: object) -> Path:
@@ -277,9 +294,8 @@ def test_tuning_keeps_the_learning_rate_best_on_validation(tmp_path: Path) -> No
     with pytest.raises(ValueError, match="data.batch_size"):
         build_tuning_table([trials], [grid])
     bad.unlink()
-    trial(TUNING_CONDITIONS[0], 1e-2, 0.5, seed=1)
-    with pytest.raises(ValueError, match="not seed 1"):
-        build_tuning_table([trials], [grid])
+    trial(TUNING_CONDITIONS[0], 1e-2, 0.5, seed=1)  # a kept rate's other seeds: no trial
+    assert 1e-2 not in build_tuning_table([trials], [grid]).learning_rates
 
 
 def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:

@@ -16,7 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from omegaconf import OmegaConf
+
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
+from mmlang.files import PROJECT_ROOT
 from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
@@ -37,6 +40,17 @@ FIGURE_FILE, SLOTS_FIGURE_FILE = "architecture_generalization.png", "architectur
 def architecture_of(run: dict[str, Any]) -> str:
     """A run's architecture label (``arch.name``; the grid's runs are the study's LSTM)."""
     return (run["config"].get("arch") or {}).get("name", BASELINE)
+
+
+#: The learning rate every architecture's YAML trains with (conf/model/common/learner.yaml).
+DEFAULT_LR = float(OmegaConf.load(PROJECT_ROOT / "conf" / "model" / "common" / "learner.yaml").optimizer.lr)
+
+
+def row_of(run: dict[str, Any]) -> str:
+    """A run's row: its architecture, with its learning rate where the tuning kept another than
+    the YAML's (``experiments/architectures/tuning/``), so that both settings have rows."""
+    lr = float(run["config"]["model"]["optimizer"]["lr"])
+    return architecture_of(run) if lr == DEFAULT_LR else f"{architecture_of(run)} (lr {lr:g})"
 
 
 @dataclass(frozen=True)
@@ -150,7 +164,7 @@ def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterabl
     groups: dict[str, list[tuple[Path, dict[str, Any]]]] = {}
     for file, run in zip(files, runs):
         if run["config"]["data"]["condition"]["name"] in CONDITIONS and run["config"]["model"]["encoders"].get("joints"):
-            groups.setdefault(architecture_of(run), []).append((file, run))
+            groups.setdefault(row_of(run), []).append((file, run))
     cells, parameters, minutes = {}, {}, {}
     for arch, members in groups.items():
         first_file, first = members[0]

@@ -100,8 +100,9 @@ class TuningTable:
 def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Path]) -> TuningTable:
     """The trials under ``trials`` (conf/comparison/tuning.yaml's runs) beside the seed-0 runs of
     the tuning conditions under ``defaults`` (the comparison's and the grid's results, at each
-    architecture's YAML learning rate). Refuses a trial at another seed, a trial run twice, and a
-    trial whose config differs from its default run's in anything but the learning rate."""
+    architecture's YAML learning rate). Runs in ``trials`` of other seeds or conditions (a kept
+    learning rate run on all six) are no trials and are passed over. Refuses a trial run twice
+    and a trial whose config differs from its default run's in anything but the learning rate."""
     trial_files, default_files = result_files(trials), result_files(defaults)
     defaults_of: dict[tuple[str, str], tuple[Path, dict[str, Any]]] = {}
     for file, run in zip(default_files, load_runs(default_files)):
@@ -125,8 +126,7 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
     for file, run in zip(trial_files, load_runs(trial_files)):
         arch, condition = architecture_of(run), run["config"]["data"]["condition"]["name"]
         if run["config"]["seed"] != TRIAL_SEED or condition not in TUNING_CONDITIONS:
-            raise ValueError(f"{file}: a tuning trial runs seed {TRIAL_SEED} of {', '.join(TUNING_CONDITIONS)}, "
-                             f"not seed {run['config']['seed']} of {condition}")
+            continue  # a kept learning rate's runs on the other conditions and seeds: not trials
         if (arch, condition) not in defaults_of:
             raise ValueError(f"{file}: no seed-{TRIAL_SEED} run of {arch} on {condition} among the defaults to compare "
                              "it with: pass the comparison's and the grid's results too")
