@@ -195,6 +195,8 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
     assert table.welch("better", "v1_c6_o4_a4") is None  # no runs of it
     text = table.markdown()
     assert f"Δ {100 * diff:+.1f}, {p_text(p)} *" in text and "missing" in text
+    better = next(line for line in table.summary_markdown().splitlines() if line.startswith("| better |"))
+    assert better.count("↑") == 1 and better.count("–") == len(CONDITIONS) - 2  # two conditions run
     assert all(p.is_file() for p in table.write(tmp_path / "table"))
     duplicate = tmp_path / "better" / "v2_c6_o4_a4" / "seed_9" / "results.json"
     duplicate.parent.mkdir()

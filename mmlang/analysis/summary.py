@@ -29,6 +29,7 @@ from mmlang.analysis.runs import read_run
 from mmlang.data.conditions import condition_label
 from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
+from mmlang.reporting.repeats import p_text
 from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
 from mmlang.visualize import SERIES_COLOURS, plt, save_figure
 
@@ -124,7 +125,7 @@ class AnalysisSummary:
                 found = self.correlation(factor, architecture)
                 if found is not None:
                     rho, p, n = found
-                    lines.append(f"- {architecture or 'all runs'}, {factor}: rho = {rho:.2f}, p = {p:.3f} (n = {n})")
+                    lines.append(f"- {architecture or 'all runs'}, {factor}: rho = {rho:.2f}, {p_text(p)} (n = {n})")
         return "\n".join(lines) + "\n"
 
     def plot_knows_vs_says(self, path: str | Path) -> Path:
@@ -154,7 +155,7 @@ class AnalysisSummary:
                 ax.scatter(r.decodability(factor), r.generalization, s=22,
                            color=SERIES_COLOURS[0 if r.architecture == "lstm" else 1])
             found = self.correlation(factor)
-            title = factor + (f": rho {found[0]:.2f} (p {found[1]:.3f}, n {found[2]})" if found else "")
+            title = factor + (f": rho {found[0]:.2f} ({p_text(found[1])}, n {found[2]})" if found else "")
             ax.set(title=title, xlabel=f"{factor} decodable (probe)", xlim=(0, 1.02), ylim=(0, 1.02))
         axes[0].set_ylabel("sentence generalization (network)")
         fig.suptitle("does the state's content predict generalization? (blue: the study's LSTM)", fontsize=10)

@@ -33,7 +33,7 @@ BASELINE = "lstm"
 CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
 #: Besides the condition and places, runs of one architecture may differ in the architecture's label.
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
-TABLE_FILE, CSV_FILE = "architecture_table.md", "architecture_table.csv"
+TABLE_FILE, CSV_FILE, SUMMARY_FILE = "architecture_table.md", "architecture_table.csv", "architecture_summary.md"
 FIGURE_FILE, SLOTS_FIGURE_FILE = "architecture_generalization.png", "architecture_slots.png"
 
 
@@ -112,6 +112,27 @@ class ArchitectureTable:
         provenance = self.commits.markdown()
         return "\n".join(lines) + "\n" + (f"\n{provenance}" if provenance else "")
 
+    def summary_markdown(self) -> str:
+        """The compact table the comparison's README shows: generalization mean ± std (n) and
+        val per cell, bold with an arrow where Welch's test tells it from the LSTM."""
+        header = ["architecture", "parameters", *(condition_label(c) for c in CONDITIONS)]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for arch in self.architectures:
+            cells = []
+            for condition in CONDITIONS:
+                cell = self.cells.get((arch, condition))
+                if cell is None:
+                    cells.append("–")
+                    continue
+                text = f"{cell.generalization.percent()} ({len(cell.seeds)}) val {100 * cell.val.mean:.0f}"
+                test = self.welch(arch, condition)
+                if test is not None and test[1] < SIGNIFICANCE:
+                    text = f"**{text}** {'↑' if test[0] > 0 else '↓'}"
+                cells.append(text)
+            params = self.parameters.get(arch)
+            lines.append(f"| {arch} | {f'{params:,}' if params else 'n/a'} | " + " | ".join(cells) + " |")
+        return "\n".join(lines) + "\n"
+
     def csv(self) -> str:
         rows = ["architecture,condition,seeds,generalization_mean,generalization_std,val_mean,constant_mean,"
                 + ",".join(f"slot_{s}_mean" for s in SLOTS) + ",welch_p"]
@@ -152,7 +173,8 @@ class ArchitectureTable:
         out.mkdir(parents=True, exist_ok=True)
         (out / TABLE_FILE).write_text(self.markdown())
         (out / CSV_FILE).write_text(self.csv())
-        return [out / TABLE_FILE, out / CSV_FILE, self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE)]
+        (out / SUMMARY_FILE).write_text(self.summary_markdown())
+        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE)]
 
 
 def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterable[str | Path] = ()) -> ArchitectureTable:
