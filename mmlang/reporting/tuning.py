@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
-from mmlang.reporting.architecture_table import BASELINE, architecture_of
+from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of
 from mmlang.reporting.repeats import differing_keys, load_runs
 from mmlang.reporting.study_table import MODE, result_files, uses_joints
 from mmlang.visualize import accuracy_heatmap
@@ -38,7 +38,6 @@ class TuningTable:
     """Final validation sentence accuracy per (architecture, learning rate, condition)."""
 
     val: dict[tuple[str, float, str], float]
-    default_lr: dict[str, float]  # each architecture's YAML learning rate
     val_episodes: tuple[int, ...]  # the validation sets' sizes seen
 
     @property
@@ -60,7 +59,7 @@ class TuningTable:
         if None in scores.values():
             return None
         best = max(scores.values())
-        return self.default_lr[arch] if scores.get(self.default_lr[arch]) == best else max(scores, key=scores.get)
+        return DEFAULT_LR if scores.get(DEFAULT_LR) == best else max(scores, key=scores.get)
 
     def markdown(self) -> str:
         header = ["architecture", *(f"lr {lr:g}" for lr in self.learning_rates), "kept"]
@@ -99,15 +98,16 @@ class TuningTable:
 
 def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Path]) -> TuningTable:
     """The trials under ``trials`` (conf/comparison/tuning.yaml's runs) beside the seed-0 runs of
-    the tuning conditions under ``defaults`` (the comparison's and the grid's results, at each
-    architecture's YAML learning rate). Runs in ``trials`` of other seeds or conditions (a kept
+    the tuning conditions under ``defaults`` at the YAML learning rate (``DEFAULT_LR``; the
+    comparison's and the grid's results; runs at other rates there are passed over). Runs in ``trials`` of other seeds or conditions (a kept
     learning rate run on all six) are no trials and are passed over. Refuses a trial run twice
     and a trial whose config differs from its default run's in anything but the learning rate."""
     trial_files, default_files = result_files(trials), result_files(defaults)
     defaults_of: dict[tuple[str, str], tuple[Path, dict[str, Any]]] = {}
     for file, run in zip(default_files, load_runs(default_files)):
         condition = run["config"]["data"]["condition"]["name"]
-        if condition in TUNING_CONDITIONS and run["config"]["seed"] == TRIAL_SEED and uses_joints(run["config"]):
+        if (condition in TUNING_CONDITIONS and run["config"]["seed"] == TRIAL_SEED and uses_joints(run["config"])
+                and learning_rate(run) == DEFAULT_LR):
             defaults_of[(architecture_of(run), condition)] = (file, run)
     val: dict[tuple[str, float, str], float] = {}
     seen: dict[tuple[str, float, str], Path] = {}
@@ -135,5 +135,4 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
         if differ:
             raise ValueError(f"{file} differs from {default_file} in {differ[:5]}; a trial may differ only in {TRIAL_KEY}")
         add(file, run)
-    default_lr = {arch: learning_rate(run) for (arch, _), (_, run) in defaults_of.items()}
-    return TuningTable(val, default_lr, tuple(sorted(sizes)))
+    return TuningTable(val, tuple(sorted(sizes)))
