@@ -1,0 +1,3 @@
+- analysis.run=experiments/architectures/results/small/gru/v2_c6_o4_a4/seed_0
+- analysis.offsets.before=4
+- analysis.offsets.after=4

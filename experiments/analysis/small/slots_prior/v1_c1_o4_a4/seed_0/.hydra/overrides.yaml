@@ -1,0 +1,3 @@
+- analysis.run=experiments/architectures/results/small/slots_prior/v1_c1_o4_a4/seed_0
+- analysis.offsets.before=4
+- analysis.offsets.after=4
