@@ -24,7 +24,7 @@ from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, seeds_of, visibility
-from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
+from mmlang.visualize import accuracy_heatmap
 
 #: The study's network: the baseline every architecture is tested against.
 BASELINE = "lstm"
@@ -145,15 +145,13 @@ class ArchitectureTable:
         return "\n".join(rows) + "\n"
 
     def plot(self, path: str | Path) -> Path:
-        labels = [condition_label(c) for c in CONDITIONS]
-        series = {}
-        for arch in self.architectures:
-            cells = [self.cells.get((arch, c)) for c in CONDITIONS]
-            series[arch] = BarSeries([c.generalization.mean if c else math.nan for c in cells],
-                                     [c.generalization.percent() if c else "missing" for c in cells],
-                                     [0.0 if c is None or math.isnan(c.generalization.std) else c.generalization.std
-                                      for c in cells])
-        return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
+        """Generalization mean ± std (n) as architectures x conditions: a row per architecture
+        (and per kept learning rate), however many there are."""
+        cells = [[self.cells.get((a, c)) for c in CONDITIONS] for a in self.architectures]
+        values = [[c.generalization.mean if c else math.nan for c in row] for row in cells]
+        texts = [[f"{c.generalization.percent()} ({len(c.seeds)})" if c else "not run" for c in row] for row in cells]
+        return accuracy_heatmap(path, self.architectures, [condition_label(c) for c in CONDITIONS], values, texts,
+                                "generalization sentence accuracy (% mean ± std over seeds, (n))")
 
     def plot_slots(self, path: str | Path) -> Path:
         """Per-slot accuracy on the generalization set, (condition, slot) x architectures: which
