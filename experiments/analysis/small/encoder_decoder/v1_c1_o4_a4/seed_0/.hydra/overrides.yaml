@@ -1,3 +1,0 @@
-- analysis.run=experiments/architectures/results/small/encoder_decoder/v1_c1_o4_a4/seed_0
-- analysis.offsets.before=4
-- analysis.offsets.after=4
