@@ -23,6 +23,7 @@ from mmlang.data.conditions import (
     STUDY_CONDITIONS,
     SWEEPS,
     TRAINING_SPLITS,
+    TUNING_CONDITIONS,
     Condition,
     ConditionName,
     EpisodeSpec,
@@ -101,7 +102,9 @@ def test_the_comparison_s_conditions_are_study_conditions_in_their_own_run_order
     assert in_study_order(COMPARISON_CONDITIONS) == ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
                                                      "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
     assert sweep_experiments("comparison").split(",") == [f"grid/{c}" for c in COMPARISON_CONDITIONS]
-    assert set(SWEEPS) == {"grid", "comparison"}
+    assert set(SWEEPS) == {"grid", "comparison", "tuning"}
+    assert set(TUNING_CONDITIONS) <= set(COMPARISON_CONDITIONS)  # trials of the comparison's settings
+    assert sweep_experiments("tuning").split(",") == [f"grid/{c}" for c in TUNING_CONDITIONS]
     with pytest.raises(ValueError, match="unknown sweep 'grids'"):
         sweep_experiments("grids")
     with pytest.raises(ValueError, match="not study conditions: v1_c6_o9_x_a4"):
