@@ -22,8 +22,7 @@ from mmlang.callbacks import ConfigInCheckpoint
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
-from mmlang.language import NA
-from mmlang.language import Interaction
+from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
 from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
 
@@ -69,7 +68,8 @@ def run_config(checkpoint: Path) -> dict[str, Any]:
 def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModule, RunCheckpoint]:
     """The checkpoint's model, weights loaded, and the DataModule of the analysed sets."""
     sets = check_settings(cfg)
-    checkpoint = RunCheckpoint(checkpoint_to_load(cfg), None) if cfg.ckpt_path else run_checkpoint(cfg.analysis.run, cfg.analysis.retrained_dir)
+    checkpoint = (RunCheckpoint(checkpoint_to_load(cfg), None) if cfg.ckpt_path
+                  else run_checkpoint(cfg.analysis.run, cfg.analysis.retrained_dir))
     path = checkpoint.path
     saved = read_checkpoint(path).get(ConfigInCheckpoint.KEY)
     with open_dict(cfg):

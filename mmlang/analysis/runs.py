@@ -14,26 +14,21 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from mmlang.files import PROJECT_ROOT, anchored, read_json
+from mmlang.callbacks.report import RESULTS_FILE
+from mmlang.files import PROJECT_ROOT, anchored
 from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
-from mmlang.reporting.repeats import normalized_config
+from mmlang.reporting.repeats import load_runs, normalized_config
 from mmlang.reporting.study_table import MODE
 
 log = logging.getLogger(__name__)
-RESULTS_FILE = "results.json"
 #: Where a finished run's analysis goes, under the project root (``<run_name>`` below it).
 ANALYSIS_DIR = Path("experiments") / "analysis"
 
 
 def read_run(run: str | Path) -> dict[str, Any]:
-    """The results.json of a finished run (its folder, or the file)."""
-    path = anchored(run)
-    file = path / RESULTS_FILE if path.is_dir() else path
-    if not file.is_file():
-        raise FileNotFoundError(f"analysis.run={run!r}: {file} does not exist; give the folder of a finished run "
-                                "(e.g. experiments/results/small/v1_c1_o4_a4/seed_0)")
-    return read_json(file, "it is not a finished run's results: give another run", required=("metrics", "config"))
+    """The results.json of a finished run (its folder, or the file; relative to the project root)."""
+    return load_runs([anchored(run)])[0]
 
 
 def run_name(results: dict[str, Any]) -> Path:
