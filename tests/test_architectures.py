@@ -25,11 +25,14 @@ from mmlang.reporting.repeats import p_text
 from mmlang.reporting.tuning import build_tuning_table
 from mmlang.training import run
 
-#: Every architecture of the comparison (conf/arch/) and every whole model of conf/model/ (a new
-#: file in either is tested here without a change to this file); the cores' own contract is
+#: The architectures of the comparison: conf/arch/ but ``default``, the default experiment's pick
+#: among them (spatial attention at its kept learning rate).
+COMPARED = sorted(p.stem for p in (CONF / "arch").glob("*.yaml") if p.stem != "default")
+#: Every architecture of the comparison and every whole model of conf/model/ (a new file in
+#: either is tested here without a change to this file); the cores' own contract is
 #: tests/test_cores.py.
 ARCHITECTURES = {
-    **{f"arch={p.stem}": [f"arch={p.stem}"] for p in sorted((CONF / "arch").glob("*.yaml"))},
+    **{f"arch={name}": [f"arch={name}"] for name in COMPARED},
     **{f"model={p.stem}": [f"model={p.stem}"] for p in sorted((CONF / "model").glob("*.yaml"))},
 }
 #: What a model may read in a forward pass: pixels or their cached features, joints, and the
@@ -167,7 +170,7 @@ def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -
     assert cfg.grid.results_dir == str(ROOT / "experiments" / "architectures" / "results" / "small")
     params = cfg.hydra.sweeper.params
     swept = {a.strip() for a in params.arch.split(",")}
-    assert swept == {p.stem for p in (CONF / "arch").glob("*.yaml")} - {"lstm"}
+    assert swept == set(COMPARED) - {"lstm"}
     assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(COMPARISON_CONDITIONS)
     assert set(COMPARISON_CONDITIONS) == set(CONDITIONS)  # the table's columns, in study order
     assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
@@ -253,7 +256,7 @@ def test_the_tuning_trials_give_every_architecture_the_same_budget() -> None:
     assert cfg.grid.run == "gru/lr_0.003/v2_c6_o4_a4/seed_0"
     assert cfg.grid.results_dir == str(ROOT / "experiments" / "architectures" / "tuning" / "small")
     params = cfg.hydra.sweeper.params
-    assert {a.strip() for a in params.arch.split(",")} == {p.stem for p in (CONF / "arch").glob("*.yaml")}
+    assert {a.strip() for a in params.arch.split(",")} == set(COMPARED)
     assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(TUNING_CONDITIONS)
     assert str(params.seed) == "0" and "0.001" not in str(params["model.optimizer.lr"])
 

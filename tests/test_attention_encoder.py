@@ -211,7 +211,7 @@ def test_attention_binds_to_the_cell_the_joints_point_at_where_pooling_cannot(ba
     # The global average of the same cells holds both objects: at best a coin flip between them
     # (chance is 1/4; reading which two are there gives 1/2), however long it trains.
     pooled = lite0(pool="avg")
-    vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", without=("backbone",)),
+    vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", "arch=lstm", without=("backbone",)),
                                     "backbone": pooled, "dropout": 0.0})
     baseline, _ = train_to_read_the_target(JointsBeside(vision), nn.Linear(32 + 6, CLASSES), pooled, steps=500)
     assert baseline < 0.6
@@ -224,7 +224,7 @@ def test_config_builds_a_network_that_runs_free_with_attention() -> None:
     """``model/encoders/vision=spatial_attention`` reads the default's cache; with language in the
     query it is a feedback encoder, stepped frame by frame when free-running."""
     cfg = composed(ATTENTION, "model.encoders.vision.query_from=[joints,language]")
-    assert cfg.model.encoders.vision.backbone == composed().model.encoders.vision.backbone  # the same cached features
+    assert cfg.model.encoders.vision.backbone == composed("arch=lstm").model.encoders.vision.backbone  # the same cached features
     model = instantiate(cfg.model).eval()
     vision = model.encoders["vision"]
     assert isinstance(vision, SpatialAttentionEncoder) and list(model.cached_features()) == ["vision_features"]

@@ -94,9 +94,9 @@ def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[s
     backbone = lite0(layers=layers, pool=pool, grid=grid)
     frames = torch.randint(0, 256, (2, 3, 36, 64, 3), dtype=torch.uint8)
     assert backbone.feature_size == size and backbone(frames).shape == (2, 3, size)
-    vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", without=("backbone",)),
+    vision = FrozenVisionEncoder(**{**config_arguments("model.encoders.vision", "arch=lstm", without=("backbone",)),
                                     "backbone": backbone, "out_features": 16})
-    model = FusionNetwork(**{**config_arguments("model", without=("encoders",)),
+    model = FusionNetwork(**{**config_arguments("model", "arch=lstm", without=("encoders",)),
                           "encoders": {"vision": vision, "joints": JointEncoder(), "language": LanguageEncoder()}})
     assert model.in_features == 16 + 6 + 24
     assert not any(k.startswith("encoders.vision.backbone") for k in model.state_dict())  # frozen: not checkpointed

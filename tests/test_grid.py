@@ -82,14 +82,16 @@ def test_hydra_s_sweeper_runs_the_naming_scheme_s_experiments() -> None:
 
 @pytest.fixture(scope="module")
 def default_experiment() -> dict:
-    return unresolved(composed(hydra=True), "experiment_name")
+    """The default experiment with the study's network (the grid pins arch=lstm)."""
+    return unresolved(composed("arch=lstm", hydra=True), "experiment_name")
 
 
 @pytest.mark.parametrize("experiment", GRID)
 def test_every_grid_experiment_is_the_default_experiment_on_its_condition(experiment: str,
                                                                          default_experiment: dict) -> None:
     """Only the condition (and for nojoints_* the joint input) differs from the default
-    experiment, so the grid runs whatever the default experiment is."""
+    experiment run with the study's network, so the grid is the study's network at whatever
+    scale and schedule the default experiment has, whichever architecture the default picks."""
     grid = composed(f"experiment=grid/{experiment}", "grid=small", hydra=True)
     assert grid.experiment_name == experiment
     assert grid.hydra.sweep.dir == str(ROOT / "outputs/grid/small") and grid.hydra.sweep.subdir == f"{experiment}/seed_0"

@@ -76,7 +76,7 @@ def encoders(joints: bool = True, dropout: float = 0.0) -> dict[str, nn.Module]:
 def small_model(**kwargs) -> FusionNetwork:
     kwargs.setdefault("encoders", encoders())
     kwargs.setdefault("core", partial(LSTMCore, hidden_size=32, num_layers=1, dropout=0.0))
-    return FusionNetwork(**{**config_arguments("model", without=("encoders", "core")), **kwargs})
+    return FusionNetwork(**{**config_arguments("model", "arch=lstm", without=("encoders", "core")), **kwargs})
 
 
 def conv_encoder(**changes) -> ConvEncoder:
@@ -272,10 +272,24 @@ def test_fusion_input_size_is_computed_from_the_encoders() -> None:
     assert no_joints.batch_keys == ["pixels", "word", "mask", "interaction"]
 
 
+def test_the_default_is_spatial_attention_at_its_kept_rate_and_the_study_s_network_one_override_away() -> None:
+    """``python train.py`` trains the comparison's pick (joint-queried attention over the grid
+    cells, Adam 3e-3); ``arch=lstm`` gives the study's network back, at the YAML's 1e-3."""
+    default = composed()
+    assert default.arch.name == "spatial_attention" and default.model.optimizer.lr == 3e-3
+    assert default.model.encoders.vision._target_ == "mmlang.models.encoders.SpatialAttentionEncoder"
+    study = composed("arch=lstm")
+    assert study.arch.name == "lstm" and study.model.optimizer.lr == 1e-3
+    assert study.model.encoders.vision._target_ == "mmlang.models.encoders.FrozenVisionEncoder"
+    assert study.model.encoders.vision.backbone == default.model.encoders.vision.backbone  # one feature cache
+    for pinned in ("grid=small", "experiment=ablation_no_joints", "experiment=study"):
+        assert composed(pinned).arch.name == "lstm", pinned
+
+
 def test_hydra_config_composes_and_swaps_encoders() -> None:
-    model = instantiate(composed().model)
+    model = instantiate(composed("arch=lstm").model)
     assert list(model.encoders) == ["vision", "joints", "language"]
-    assert isinstance(model.encoders["vision"], FrozenVisionEncoder)  # the default: EfficientNet-Lite0
+    assert isinstance(model.encoders["vision"], FrozenVisionEncoder)  # the study's network: EfficientNet-Lite0 pooled
     assert model.encoders["vision"].backbone.feature_size == 112 * (3 * 4 + 1)
     assert model.in_features == 62 and model.core.lstm.hidden_size == 256
     optimizers = model.configure_optimizers()
@@ -286,7 +300,7 @@ def test_hydra_config_composes_and_swaps_encoders() -> None:
 
     assert model.batch_keys == ["vision_features", "joints", "word", "mask", "interaction"]  # cached features
     assert list(model.cached_features()) == ["vision_features"]
-    model = instantiate(composed("~model.encoders.joints", "model/encoders/vision=conv").model)
+    model = instantiate(composed("arch=lstm", "~model.encoders.joints", "model/encoders/vision=conv").model)
     assert list(model.encoders) == ["vision", "language"] and model.in_features == 56
     assert isinstance(model.encoders["vision"], ConvEncoder) and model.batch_keys == ["pixels", "word", "mask", "interaction"]
     assert model.cached_features() == {}

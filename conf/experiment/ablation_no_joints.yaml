@@ -1,5 +1,9 @@
 # @package _global_
-# The no-joints ablation of the default experiment: the network gets no joint vector.
+# The study's no-joints ablation: its network (arch=lstm) on the default condition, without the
+# joint vector (spatial attention, the default architecture, needs the joints for its query).
+defaults:
+  - override /arch: lstm
+
 experiment_name: ablation_no_joints
 model:
   encoders:

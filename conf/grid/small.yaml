@@ -3,6 +3,10 @@
 # x 3 training seeds, one command, resumable:
 #   python train.py -m grid=small
 #   python train.py -m grid=small 'experiment=grid/v1_c1_o4_a2,grid/nojoints_v1_c1_o4_a2' seed=0
+# The grid is the study's network's (arch=lstm), whatever the default experiment's architecture.
+defaults:
+  - override /arch: lstm
+
 # Every run writes outputs/grid/<scale>/<experiment>/seed_<k>/ and copies its results.json to
 # experiments/results/<scale>/<experiment>/seed_<k>/ (committed); a run whose results.json is in
 # either place is skipped, one interrupted mid-training resumes from its last.ckpt.
