@@ -102,7 +102,7 @@ def test_the_comparison_s_conditions_are_study_conditions_in_their_own_run_order
     assert in_study_order(COMPARISON_CONDITIONS) == ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
                                                      "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
     assert sweep_experiments("comparison").split(",") == [f"grid/{c}" for c in COMPARISON_CONDITIONS]
-    assert set(SWEEPS) == {"grid", "comparison", "tuning"}
+    assert set(SWEEPS) == {"grid", "comparison", "tuning", "large", "learning_curve"}
     assert set(TUNING_CONDITIONS) <= set(COMPARISON_CONDITIONS)  # trials of the comparison's settings
     assert sweep_experiments("tuning").split(",") == [f"grid/{c}" for c in TUNING_CONDITIONS]
     with pytest.raises(ValueError, match="unknown sweep 'grids'"):

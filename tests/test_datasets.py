@@ -209,3 +209,24 @@ def test_data_made_by_one_renderer_are_read_by_naming_it_without_a_vulkan_probe(
         assert len(read.dataset(TRAIN)) == 2
     with pytest.raises(DatasetError, match=rf"data.renderer='nvidia': no train splits .* \(renderers there: {here}\)"):
         StudyDataModule(condition, **{**settings, "renderer": "nvidia"})
+
+
+def test_a_learning_curve_trains_on_the_first_episodes_of_one_split(reference, condition: Condition,
+                                                                      tmp_path: Path) -> None:
+    """``data.train_first=n`` serves the first n episodes of the training split, byte for byte
+    the split of n episodes generated on its own (the plan of n is the first n of a longer plan,
+    each episode seeded by its index); a count beyond the split is refused before any work."""
+    spec, root = reference
+    settings = config_arguments("data", without=("condition",))
+    settings.update(episodes={"train": 6, "val": 1, "test": 1}, image={"width": 32, "height": 18}, root=root,
+                    seed=3, test_sets=[], generation_workers=1, train_first=3)
+    dm = StudyDataModule(condition, keys=["pixels", "joints", "distractor"], **settings)
+    dm.prepare_data()
+    assert dm.split_paths()[TRAIN] == spec.directory(root)  # the 6-episode split, not one of its own
+    served = dm.dataset(TRAIN).td
+    alone = SplitSpec(condition, TRAIN, 3, seed=3, world=TINY_WORLD)
+    generation.generate(alone, tmp_path, workers=1, progress=False)
+    assert len(served) == 3 and _same(served, load_split(alone, tmp_path))
+    assert len(next(iter(dm.test_dataloader()))) == 1  # train_final reports the 3 trained on
+    with pytest.raises(ValueError, match=r"train_first=7 must be null or a number of episodes from 1 to the training split's 6"):
+        StudyDataModule(condition, **{**settings, "train_first": 7})

@@ -25,7 +25,7 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from helpers import CONF, ROOT, compose_run, composed, run_cli
-from mmlang.data.conditions import GRID_EXPERIMENTS, STUDY_CONDITIONS
+from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING_CURVE_CONDITIONS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
 from mmlang.reporting import findings
@@ -115,6 +115,29 @@ def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str)
     assert dict(study.data.image) == {"width": 398, "height": 224}
     assert study.hydra.runtime.choices["model/encoders/vision"] == "vgg16"
     assert study.hydra.sweep.subdir == f"{experiment}/seed_2"
+
+
+def test_the_large_scale_grid_runs_the_differing_findings_at_the_study_s_episode_counts() -> None:
+    """grid=large is grid=small but for the scale (the study's 5000/2500 episodes, 1000 per test
+    set, the same frames and read-out) and its nine experiments; the learning curve is grid=large
+    trained on the first 480, 1000 and 2500 episodes, each size in a place of its own."""
+    large = composed("grid=large", "experiment=grid/v2_c6_o4_a4", "seed=1", hydra=True)
+    small = composed("grid=small", "experiment=grid/v2_c6_o4_a4", "seed=1", hydra=True)
+    differ = set(differing_keys({"config": unresolved(small)}, {"config": unresolved(large)}))
+    assert differ == {"data.episodes.train", "data.episodes.val", "data.episodes.test", "data.batch_size",
+                      "data.samples_per_epoch"}
+    assert dict(large.data.episodes) == {"train": 5000, "val": 2500, "test": 1000} and large.data.image == small.data.image
+    assert large.grid.results_dir == str(ROOT / "experiments/results/large") and large.grid.run == "v2_c6_o4_a4/seed_1"
+    assert swept_jobs("grid=large") == [[f"experiment=grid/{e}", f"seed={s}", "grid=large"]
+                                        for e in LARGE_EXPERIMENTS for s in range(3)]
+    assert {e.removeprefix("nojoints_") for e in LARGE_EXPERIMENTS} <= set(STUDY_CONDITIONS)
+    curve = composed("grid=learning_curve", "experiment=grid/v1_c6_o4_a4", "data.train_first=1000", hydra=True)
+    assert curve.grid.run == "v1_c6_o4_a4/train_1000/seed_0" and curve.data.samples_per_epoch == 5000
+    assert curve.grid.results_dir == str(ROOT / "experiments/results/large_learning_curve")
+    jobs = swept_jobs("grid=learning_curve")
+    assert len(jobs) == len(LEARNING_CURVE_CONDITIONS) * 3 * 3 and set(LEARNING_CURVE_CONDITIONS) <= set(LARGE_EXPERIMENTS)
+    assert {a for j in jobs for a in j if a.startswith("data.train_first=")} == \
+        {"data.train_first=480", "data.train_first=1000", "data.train_first=2500"}
 
 
 def test_slurm_launcher_and_ddp_trainer_compose() -> None:

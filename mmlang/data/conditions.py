@@ -358,9 +358,20 @@ COMPARISON_CONDITIONS: tuple[str, ...] = ("v1_c1_o4_a4", "v2_c6_o4_a4", "v1_c1_o
 #: validation accuracy is far from the ceiling for every architecture (on the four V1 ones most
 #: reach 92-100 %, so validation cannot tell trials apart there).
 TUNING_CONDITIONS: tuple[str, ...] = ("v2_c6_o4_a4", "v2_c1_o9_notx_a4")
-#: What ``${mmlang.sweep:<name>}`` lists (conf/grid/small.yaml, conf/comparison/).
+#: The large scale's experiments (conf/grid/large.yaml: the study's episode counts): the
+#: findings that differ from the study at the small scale (more objects at C6, notX against X at
+#: C1-O9, the joints) and V2's overfitting, in sweep order (the default condition first).
+LARGE_EXPERIMENTS: tuple[str, ...] = (
+    "v1_c6_o4_a4", "v1_c6_o9_notx_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
+    *(NO_JOINTS_PREFIX + c for c in ("v1_c6_o4_a4", "v1_c6_o9_notx_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4")),
+    "v2_c6_o4_a4")
+#: The learning curve's conditions (conf/grid/learning_curve.yaml): trained on the first n
+#: episodes of the large scale's training split.
+LEARNING_CURVE_CONDITIONS: tuple[str, ...] = ("v1_c6_o4_a4", "v2_c6_o4_a4", "v1_c1_o9_notx_a4")
+#: What ``${mmlang.sweep:<name>}`` lists (conf/grid/, conf/comparison/).
 SWEEPS: dict[str, tuple[str, ...]] = {"grid": GRID_EXPERIMENTS, "comparison": COMPARISON_CONDITIONS,
-                                      "tuning": TUNING_CONDITIONS}
+                                      "tuning": TUNING_CONDITIONS, "large": LARGE_EXPERIMENTS,
+                                      "learning_curve": LEARNING_CURVE_CONDITIONS}
 
 
 def condition_label(name: str) -> str:

@@ -124,6 +124,9 @@ class StudyDataModule(L.LightningDataModule):
         samples_per_epoch: training episodes drawn per epoch (several shuffled passes when
             larger than the split). Small-scale runs use it to keep the study's epoch-counted
             schedule (LR patience) meaningful.
+        train_first: train on the first n episodes of the training split only (null: all): a
+            learning curve over one split, the plan of n episodes being the first n of any
+            longer plan (``mmlang.data.conditions.plan_split``). ``train_final`` reports them.
         keys: per-frame keys the model reads (e.g. ``pixels``, ``joints``), besides ``BATCH_KEYS``.
         features: per-frame features to cache and serve, by batch key (a frozen backbone's,
             from ``FusionNetwork.cached_features()``): computed once per split in ``prepare_data``,
@@ -133,7 +136,7 @@ class StudyDataModule(L.LightningDataModule):
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int,
                  root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
                  generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
-                 samples_per_epoch: int | None, renderer: str | None, keys: Sequence[str] = (),
+                 samples_per_epoch: int | None, train_first: int | None, renderer: str | None, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -153,6 +156,10 @@ class StudyDataModule(L.LightningDataModule):
         if samples_per_epoch is not None and samples_per_epoch < 1:
             raise ValueError(f"samples_per_epoch must be a positive number of episodes or null, got {samples_per_epoch}")
         self.samples_per_epoch = samples_per_epoch
+        if train_first is not None and not 1 <= train_first <= episodes["train"]:
+            raise ValueError(f"train_first={train_first} must be null or a number of episodes from 1 to the "
+                             f"training split's {episodes['train']} (data.episodes.train)")
+        self.train_first = train_first
         self.features = dict(features or {})
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
@@ -180,8 +187,9 @@ class StudyDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
             if split not in self.data:
-                self.data[split] = with_features(load_split(spec, self.root, verify=self.verify),
-                                                 spec.directory(self.root), self.features, self.verify)
+                data = with_features(load_split(spec, self.root, verify=self.verify),
+                                     spec.directory(self.root), self.features, self.verify)
+                self.data[split] = data[: self.train_first] if split == TRAIN and self.train_first else data
 
     def dataset(self, split: str) -> EpisodeDataset:
         if split not in self.specs:

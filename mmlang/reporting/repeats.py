@@ -28,7 +28,8 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: for every run: a results.json without the key is read as having that value, so moving a
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
-                             "model.encoders.vision.backbone.crop": None, "data.renderer": None}
+                             "model.encoders.vision.backbone.crop": None, "data.renderer": None,
+                             "data.train_first": None}
 #: The rule a difference between two sets of runs is judged by: Welch's two-sided p below this.
 SIGNIFICANCE = 0.05
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json

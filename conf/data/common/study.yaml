@@ -11,6 +11,9 @@ report_training_sets: true
 batch_size: 32
 # Training episodes per epoch (null: one pass); see conf/scale/small.yaml.
 samples_per_epoch: null
+# Train on the first n episodes of the training split only (null: all of it): a learning curve
+# over one split, since the plan of n episodes is the first n of any longer plan.
+train_first: null
 num_workers: 0
 pin_memory: false
 # Frames per episode slot; an interaction that would take longer is retried with a new placement.
