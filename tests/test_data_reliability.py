@@ -25,6 +25,7 @@ from torch import Tensor
 from mmlang.data import generate as generation
 from mmlang.data.conditions import TRAIN, Condition
 from mmlang.data.features import INFO_FILE, cache_directory, compute_features, load_features
+from mmlang.data.pixels import RESTORING_DIR, drop_pixels, restore_pixels
 from mmlang.data.storage import (
     DATA_DIR,
     META_FILE,
@@ -33,6 +34,7 @@ from mmlang.data.storage import (
     SplitSpec,
     load_split,
     open_split,
+    pixels_dropped,
     world_from_config,
 )
 from mmlang.files import BrokenFileError
@@ -86,11 +88,12 @@ def reference(condition: Condition, tmp_path_factory: pytest.TempPathFactory) ->
     return spec, root
 
 
-def same_features(split_path: Path, extractor: MeanColour) -> bool:
-    """Whether the cached features are the extractor's own on every valid frame."""
+def same_features(split_path: Path, extractor: MeanColour, pixels: Tensor | None = None) -> bool:
+    """Whether the cached features are the extractor's own on every valid frame (of ``pixels``,
+    by default the split's)."""
     split, cached = open_split(split_path), load_features(split_path, extractor)
-    return all(torch.equal(cached[i, :n], extractor(split["pixels"][i, :n]).half())
-               for i, n in enumerate(split["length"].tolist()))
+    pixels = split["pixels"] if pixels is None else pixels
+    return all(torch.equal(cached[i, :n], extractor(pixels[i, :n]).half()) for i, n in enumerate(split["length"].tolist()))
 
 
 @pytest.fixture
@@ -251,3 +254,65 @@ def test_two_processes_making_one_split_and_its_cache_make_each_once(reference: 
     assert f"reused {path}, made by another process" in lines
     assert f"reused {cache_directory(path, extractor)}, made by another process" in lines
     assert _same(load_split(spec, shared), load_split(spec, root)) and same_features(path, extractor)
+
+
+# --------------------------------------------------------------------------- dropping pixels
+
+
+@pytest.fixture
+def own_split(condition: Condition, tmp_path: Path) -> tuple[SplitSpec, Path, Tensor]:
+    """A 3-episode split of this test's own (its pixels get dropped), and a copy of its pixels."""
+    spec = SplitSpec(condition, TRAIN, 3, seed=5, world=TINY_WORLD)
+    generation.generate(spec, tmp_path, progress=False)
+    return spec, tmp_path, open_split(spec.directory(tmp_path))["pixels"].clone()
+
+
+def test_pixels_are_dropped_once_features_are_cached_and_rendered_back_byte_for_byte(own_split) -> None:
+    """Dropping keeps the split readable through its features, and what needs pixels names the
+    restore command; restoring renders them again, identical to the generated ones."""
+    spec, root, pixels = own_split
+    path = spec.directory(root)
+    with pytest.raises(DatasetError, match="no finished feature cache, so its pixels are all it has"):
+        drop_pixels(spec, root, "RESTORE")
+    extractor = MeanColour(feature_size=8)
+    compute_features(path, extractor, progress=False)
+    joints = open_split(path)["joints"].clone()
+    assert drop_pixels(spec, root, "python tools/pixels.py action=restore data=x") == pixels.numel()
+    assert drop_pixels(spec, root, "RESTORE") == 0  # already dropped
+    kept = load_split(spec, root)
+    assert "pixels" not in kept.keys() and torch.equal(kept["joints"], joints)
+    assert same_features(path, extractor, pixels)  # a run reading features is unaffected
+    with pytest.raises(DatasetError, match=r"needs the pixels of .* python tools/pixels.py action=restore data=x"):
+        compute_features(path, MeanColour(feature_size=4), progress=False)  # a new backbone needs pixels
+    assert restore_pixels(spec, root, progress=False) == path
+    assert torch.equal(load_split(spec, root)["pixels"], pixels) and not pixels_dropped(path)
+    assert not any((root / RESTORING_DIR).rglob("*.memmap"))
+
+
+def test_a_drop_cut_off_mid_swap_is_finished_by_the_next_read(own_split, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ctrl-C between moving the old arrays aside and moving the new ones in loses nothing."""
+    spec, root, pixels = own_split
+    compute_features(spec.directory(root), MeanColour(feature_size=8), progress=False)
+
+    def interrupted(path: Path) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("mmlang.data.pixels.swap_in_next_arrays", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        drop_pixels(spec, root, "RESTORE")
+    assert not (spec.directory(root) / DATA_DIR).exists()  # cut off with the arrays aside
+    kept = load_split(spec, root)
+    assert "pixels" not in kept.keys() and kept["length"].min() > 0
+
+
+def test_pixels_rendered_differently_are_refused(own_split) -> None:
+    """A restore whose episodes do not match the recorded checksums (here: one altered on disk)
+    swaps nothing in and says which episodes differ."""
+    spec, root, _ = own_split
+    compute_features(spec.directory(root), MeanColour(feature_size=8), progress=False)
+    drop_pixels(spec, root, "RESTORE")
+    open_split(spec.directory(root))["checksum"][1] += 1
+    with pytest.raises(DatasetError, match=r"differ from the generated ones in 1 of 3 episodes \(first: \[1\]\)"):
+        restore_pixels(spec, root, progress=False)
+    assert pixels_dropped(spec.directory(root)) and "pixels" not in load_split(spec, root).keys()
+

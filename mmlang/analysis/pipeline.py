@@ -21,6 +21,7 @@ from mmlang.analysis.states import PHASES, Recording, record
 from mmlang.callbacks import ConfigInCheckpoint
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL
 from mmlang.data.datamodule import StudyDataModule
+from mmlang.data.storage import require_pixels
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
@@ -147,6 +148,7 @@ def _attention_episodes(datamodule: StudyDataModule, recordings: dict[str, Recor
     """The first ``per_set`` episodes of each scored set: title, frames, attention, words."""
     episodes = []
     for name, r in recordings.items():
+        require_pixels(datamodule.split_paths()[name], "the attention contact sheet")
         pixels = datamodule.data[name][PIXELS]
         for i in range(min(per_set, len(r.interaction))):
             rows = r.episode == i

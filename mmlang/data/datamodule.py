@@ -15,9 +15,9 @@ from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
-from mmlang.data.storage import SplitSpec, load_split, rendered_by, world_from_config
+from mmlang.data.storage import SplitSpec, load_split, rendered_by, require_pixels, world_from_config
 from mmlang.files import anchored
-from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH
+from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH, PIXELS
 
 
 class EpisodeDataset(Dataset):
@@ -187,6 +187,8 @@ class StudyDataModule(L.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
             if split not in self.data:
+                if PIXELS in self.keys:
+                    require_pixels(spec.directory(self.root), "a model that reads pixels")
                 data = with_features(load_split(spec, self.root, verify=self.verify),
                                      spec.directory(self.root), self.features, self.verify)
                 self.data[split] = data[: self.train_first] if split == TRAIN and self.train_first else data

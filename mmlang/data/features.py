@@ -30,9 +30,10 @@ from mmlang.data.storage import (
     make_once,
     open_arrays,
     open_split,
+    require_pixels,
     space_errors_explained,
 )
-from mmlang.files import read_json, write_json_atomic
+from mmlang.files import BrokenFileError, read_json, write_json_atomic
 from mmlang.keys import CHECKSUM, DONE, LENGTH, MASK, PIXELS
 
 FEATURES_DIR = "features"
@@ -79,6 +80,9 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
     def finished() -> bool:
         return (directory / INFO_FILE).exists() and bool(_open_cache(directory, extractor)[DONE].all())
 
+    if not finished():
+        require_pixels(Path(split_path), f"caching the features of {extractor.fingerprint}")
+
     def compute() -> None:
         if not (directory / INFO_FILE).exists():
             check_space(need, directory, f"feature cache {directory.name} of {Path(split_path).name}",
@@ -123,6 +127,20 @@ def _open_cache(directory: Path, extractor: FeatureExtractor) -> TensorDict:
         raise DatasetError(f"feature cache {directory} was made by another extractor ({stored['fingerprint']}); "
                            f"delete {directory} and rerun")
     return open_arrays(directory / DATA_DIR, (FEATURES, CHECKSUM, DONE), "feature cache", fix)
+
+
+def finished_caches(split_path: Path) -> dict[str, str]:
+    """The split's finished feature caches, whatever their extractor: digest -> fingerprint."""
+    finished = {}
+    for info in sorted((Path(split_path) / FEATURES_DIR).glob(f"*/{INFO_FILE}")):
+        try:
+            fingerprint = read_json(info, "", required=("fingerprint",))["fingerprint"]
+            done = open_arrays(info.parent / DATA_DIR, (DONE,), "feature cache", "")[DONE]
+        except (DatasetError, BrokenFileError):
+            continue
+        if bool(done.all()):
+            finished[info.parent.name] = fingerprint
+    return finished
 
 
 def load_features(split_path: Path, extractor: FeatureExtractor, verify: bool = True) -> Tensor:

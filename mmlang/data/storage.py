@@ -43,6 +43,10 @@ DATA_FORMAT = 5
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"
+#: Present while a split's pixels are dropped (``mmlang.data.pixels``): what was dropped, how to restore.
+PIXELS_DROPPED_FILE = "pixels_dropped.json"
+#: Where ``mmlang.data.pixels`` builds a split's next arrays before it swaps them in.
+NEXT_DATA_DIR = "episodes.next"
 
 log = logging.getLogger(__name__)
 
@@ -249,9 +253,38 @@ def open_arrays(folder: Path, keys: Iterable[str], what: str, fix: str) -> Tenso
         raise DatasetError(f"{what} at {folder.parent} cannot be read ({error}); {fix}") from error
 
 
+def pixels_dropped(path: Path) -> bool:
+    """Whether the split at ``path`` keeps everything but its pixels (``mmlang.data.pixels``)."""
+    return (Path(path) / PIXELS_DROPPED_FILE).exists()
+
+
+def require_pixels(path: Path, why: str) -> None:
+    """Refuse, naming the way back, to read the pixels of a split that dropped them."""
+    if pixels_dropped(path):
+        record = read_json(Path(path) / PIXELS_DROPPED_FILE, f"delete {path} and generate it again")
+        raise DatasetError(f"{why} needs the pixels of {path}, which were dropped to save disk once its features "
+                           f"were cached; render them again (checked byte for byte against the recorded checksums): "
+                           f"{record['restore']}")
+
+
+def swap_in_next_arrays(path: Path) -> None:
+    """Finish a swap of ``path``'s arrays that ``mmlang.data.pixels`` began: its next arrays,
+    complete once the old ones are moved aside, replace them. A no-op when none is pending, so
+    a swap cut off at any point is finished by the next open."""
+    data, staged = path / DATA_DIR, path / NEXT_DATA_DIR
+    old = path / f"{DATA_DIR}.old"
+    if staged.is_dir() and old.is_dir() and not data.exists():
+        staged.rename(data)
+    if old.is_dir() and data.is_dir():
+        shutil.rmtree(old)
+
+
 def open_split(path: Path) -> TensorDict:
-    """The split's memory-mapped TensorDict, writable in place."""
-    return open_arrays(path / DATA_DIR, SPLIT_KEYS, "dataset", "delete the folder and generate it again "
+    """The split's memory-mapped TensorDict, writable in place (without pixels where they were
+    dropped: ``pixels_dropped``)."""
+    swap_in_next_arrays(path)
+    keys = SPLIT_KEYS - {PIXELS} if pixels_dropped(path) else SPLIT_KEYS
+    return open_arrays(path / DATA_DIR, keys, "dataset", "delete the folder and generate it again "
                        "(python tools/generate.py ...)")
 
 
@@ -270,7 +303,7 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
     td = open_split(path)
     if td.batch_size != torch.Size([spec.n_episodes]) or not bool(td[DONE].all()):
         raise DatasetError(f"dataset at {path} has missing episodes; {regenerate}")
-    if verify:
+    if verify and not pixels_dropped(path):  # the checksums cover the pixels: checked again on restoring them
         for i in range(spec.n_episodes):
             if episode_checksum(td, i) != int(td[CHECKSUM][i]):
                 raise DatasetError(f"episode {i} of {path} is corrupted (checksum mismatch); {regenerate}")
