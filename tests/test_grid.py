@@ -29,6 +29,7 @@ from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
 from mmlang.reporting import findings
+from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
 from mmlang.training import resolved_config
@@ -417,3 +418,31 @@ def test_a_broken_results_json_is_named_with_what_to_do(damage: str, tmp_path: P
                       f"grid.results_dir={tmp_path / 'results'}")
     with pytest.raises(BrokenFileError, match=f"{results}.*delete it and rerun the grid"):
         GridRun.of(cfg).finished(cfg)
+
+
+def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Path) -> None:
+    """From real results.json files: the grid's V1-C6-O4-A4 runs as the whole split (480), and
+    the same runs as trained on its first 120 with generalization 40 points lower (Welch:
+    significant); conditions without a curve are passed over, another schedule refused."""
+    grid = ROOT / "experiments" / "results" / "small"
+    for seed_dir in sorted((grid / "v1_c6_o4_a4").glob("seed_*")):
+        run = json.loads((seed_dir / "results.json").read_text())
+        run["config"]["data"]["train_first"] = 120
+        run["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] -= 0.4 + 0.01 * run["config"]["seed"]
+        out = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / seed_dir.name / "results.json"
+        out.parent.mkdir(parents=True)
+        out.write_text(json.dumps(run))
+    curve = build_learning_curve([tmp_path / "curve", grid / "v1_c6_o4_a4", grid / "v1_c1_o4_a4"])
+    assert set(curve.points) == {("v1_c6_o4_a4", 120), ("v1_c6_o4_a4", 480)}
+    small, whole = curve.points[("v1_c6_o4_a4", 120)], curve.points[("v1_c6_o4_a4", 480)]
+    assert small["generalization"].mean == pytest.approx(whole["generalization"].mean - 0.41, abs=1e-9)
+    assert small["val"] == whole["val"] and small["generalization"].n == 3
+    row = next(line for line in curve.markdown().splitlines() if line.startswith("| V1 C6 O4 A4 | 120 |"))
+    assert row.endswith("| -41.0 (p < 0.001) |")
+    assert all(p.is_file() for p in curve.write(tmp_path / "table"))
+    other = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / "seed_0" / "results.json"
+    run = json.loads(other.read_text())
+    run["config"]["model"]["optimizer"]["lr"] = 3e-3
+    other.write_text(json.dumps(run))
+    with pytest.raises(ValueError, match=r"not a run of the same scale and schedule .* differ in \['model.optimizer.lr'\]"):
+        build_learning_curve([grid / "v1_c6_o4_a4", tmp_path / "curve"])

@@ -20,6 +20,13 @@ against the study's LSTM, whose runs are the grid's):
 
 --tuning adds the tuning trials' table and figure (mmlang.reporting.tuning: the learning rate each
 architecture keeps, chosen on validation only).
+
+The learning curve (mmlang.reporting.learning_curve: validation and generalization against the
+training episodes, each size tested against the whole split), from grid=learning_curve's runs and
+grid=large's:
+
+    python tools/make_table.py experiments/results/large_learning_curve experiments/results/large \
+        --learning-curve --out experiments/tables/large
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import argparse
 
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
+from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_tuning_table
 
@@ -41,9 +49,17 @@ def main() -> None:
                         help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
     parser.add_argument("--tuning", nargs="+", metavar="FOLDER",
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
+    parser.add_argument("--learning-curve", action="store_true",
+                        help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
     args = parser.parse_args()
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
+    if args.learning_curve:
+        curve = build_learning_curve(args.runs)
+        written = curve.write(args.out)
+        print(curve.markdown())
+        print(f"{len(curve.points)} points -> " + ", ".join(map(str, written)))
+        return
     if args.architectures:
         if args.tuning:
             tuning = build_tuning_table(args.tuning, [*args.architectures, *args.runs])
