@@ -46,10 +46,15 @@ def architecture_of(run: dict[str, Any]) -> str:
 DEFAULT_LR = float(OmegaConf.load(PROJECT_ROOT / "conf" / "model" / "common" / "learner.yaml").optimizer.lr)
 
 
+def learning_rate(run: dict[str, Any]) -> float:
+    """The learning rate a run trained with (Adam's, ``model.optimizer.lr``)."""
+    return float(run["config"]["model"]["optimizer"]["lr"])
+
+
 def row_of(run: dict[str, Any]) -> str:
     """A run's row: its architecture, with its learning rate where the tuning kept another than
     the YAML's (``experiments/architectures/tuning/``), so that both settings have rows."""
-    lr = float(run["config"]["model"]["optimizer"]["lr"])
+    lr = learning_rate(run)
     return architecture_of(run) if lr == DEFAULT_LR else f"{architecture_of(run)} (lr {lr:g})"
 
 

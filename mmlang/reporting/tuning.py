@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
-from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of
+from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of, learning_rate
 from mmlang.reporting.repeats import differing_keys, load_runs
 from mmlang.reporting.study_table import MODE, result_files, uses_joints
 from mmlang.visualize import accuracy_heatmap
@@ -27,10 +27,6 @@ TRIAL_KEY = "model.optimizer.lr"
 #: The seed every trial runs.
 TRIAL_SEED = 0
 TABLE_FILE, FIGURE_FILE = "tuning_table.md", "tuning_validation.png"
-
-
-def learning_rate(run: dict[str, Any]) -> float:
-    return float(run["config"]["model"]["optimizer"]["lr"])
 
 
 @dataclass(frozen=True)
