@@ -230,3 +230,25 @@ def test_a_learning_curve_trains_on_the_first_episodes_of_one_split(reference, c
     assert len(next(iter(dm.test_dataloader()))) == 1  # train_final reports the 3 trained on
     with pytest.raises(ValueError, match=r"train_first=7 must be null or a number of episodes from 1 to the training split's 6"):
         StudyDataModule(condition, **{**settings, "train_first": 7})
+
+
+def test_further_draws_of_the_test_sets_are_served_beside_them(condition: Condition, tmp_path: Path) -> None:
+    """``data.more_test_seeds`` adds every test set drawn again with each seed, as
+    ``<set>_draw<seed>``, while the sets themselves stay those of ``data.test_seed``."""
+    settings = config_arguments("data", without=("condition",))
+    settings.update(episodes={"train": 2, "val": 1, "test": 2}, image={"width": 32, "height": 18}, root=tmp_path,
+                    seed=4, test_sets=[TEST_GENERALIZATION_V2], generation_workers=1, report_training_sets=False,
+                    test_seed=0, more_test_seeds=[1])
+    dm = StudyDataModule(condition, keys=["joints"], **settings)
+    draw = f"{TEST_GENERALIZATION_V2}_draw1"
+    assert dm.test_set_names == [TEST_GENERALIZATION_V2, draw]
+    assert (dm.specs[TRAIN].seed, dm.specs[TEST_GENERALIZATION_V2].seed, dm.specs[draw].seed) == (4, 0, 1)
+    assert dm.specs[draw].split == TEST_GENERALIZATION_V2 and dm.split_paths()[draw] != dm.split_paths()[TEST_GENERALIZATION_V2]
+    plain = StudyDataModule(condition, **{**settings, "seed": 0, "test_seed": None, "more_test_seeds": []})
+    assert plain.specs[TEST_GENERALIZATION_V2] == dm.specs[TEST_GENERALIZATION_V2]  # test_seed null: the data seed
+    dm.prepare_data()
+    loaders = dm.test_dataloader()
+    first, again = (next(iter(loader)) for loader in loaders)
+    assert len(loaders) == 2 and not torch.equal(first["joints"], again["joints"])  # other episodes
+    with pytest.raises(ValueError, match=r"more_test_seeds=\[0\] must be distinct draws other than the test sets' own"):
+        StudyDataModule(condition, **{**settings, "more_test_seeds": [0]})

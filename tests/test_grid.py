@@ -30,6 +30,7 @@ from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.variance import build_variance_study
 from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
 from mmlang.training import resolved_config
@@ -446,3 +447,37 @@ def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Pa
     other.write_text(json.dumps(run))
     with pytest.raises(ValueError, match=r"not a run of the same scale and schedule .* differ in \['model.optimizer.lr'\]"):
         build_learning_curve([grid / "v1_c6_o4_a4", tmp_path / "curve"])
+
+
+def test_the_variance_study_tells_the_test_draw_s_share_from_the_seeds(tmp_path: Path) -> None:
+    """From real results.json files: the grid's three V1-C6-O4-A4 runs as the training seeds of
+    each of three data seeds (so the data seed adds nothing), each test set's further draws 5 and
+    10 points above the first: the test draw's spread is 5 points, the data seed's 0, the
+    training seeds' that of the grid's own runs; a missing run is refused."""
+    grid = ROOT / "experiments" / "results" / "small" / "v1_c6_o4_a4"
+    for d in range(3):
+        for seed_dir in sorted(grid.glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run["config"]["data"].update(seed=d, test_seed=0, more_test_seeds=[1, 2])
+            for name in run["config"]["data"]["test_sets"]:
+                for t in (1, 2):
+                    drawn = copy.deepcopy(run["metrics"][name])
+                    drawn["free_running"]["sentence_acc"] += 0.05 * t
+                    run["metrics"][f"{name}_draw{t}"] = drawn
+            out = tmp_path / f"data_{d}" / seed_dir.name / "results.json"
+            out.parent.mkdir(parents=True)
+            out.write_text(json.dumps(run))
+    study = build_variance_study([tmp_path])
+    spreads = study.spreads("test_generalization_v1")
+    own = [json.loads((s / "results.json").read_text())["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"]
+           for s in sorted(grid.glob("seed_*"))]
+    assert spreads["test draw"] == pytest.approx(0.05) and spreads["data seed"] == pytest.approx(0.0, abs=1e-12)
+    assert spreads["training seed"] == pytest.approx(stats.tstd(own)) == pytest.approx(spreads["as the grid reports"])
+    means, p = study.draw_means("test_generalization_v1", 3)
+    assert means == pytest.approx([sum(own) / 3 + 0.05 * t for t in range(3)])
+    assert study.draw_means("test_generalization_v1", 1)[1] == pytest.approx(1.0)
+    assert "| test_generalization_v1 | 9 x 3 |" in study.markdown()
+    assert all(p.is_file() for p in study.write(tmp_path / "table"))
+    (tmp_path / "data_2" / "seed_2" / "results.json").unlink()
+    with pytest.raises(ValueError, match=r"missing \(data seed, training seed\): \[\(2, 2\)\]"):
+        build_variance_study([tmp_path])

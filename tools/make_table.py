@@ -27,6 +27,11 @@ grid=large's:
 
     python tools/make_table.py experiments/results/large_learning_curve experiments/results/large \
         --learning-curve --out experiments/tables/large
+
+Where a test accuracy's spread comes from (mmlang.reporting.variance: test draw, training seed,
+data seed), from grid=data_seeds's runs:
+
+    python tools/make_table.py experiments/results/small_data_seeds --variance --out experiments/tables/small_data_seeds
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_tuning_table
+from mmlang.reporting.variance import build_variance_study
 
 
 def main() -> None:
@@ -51,14 +57,16 @@ def main() -> None:
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
     parser.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
+    parser.add_argument("--variance", action="store_true",
+                        help="RUNS are grid=data_seeds's: split each test accuracy's spread into its sources")
     args = parser.parse_args()
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
-    if args.learning_curve:
-        curve = build_learning_curve(args.runs)
-        written = curve.write(args.out)
-        print(curve.markdown())
-        print(f"{len(curve.points)} points -> " + ", ".join(map(str, written)))
+    if args.learning_curve or args.variance:
+        report = build_learning_curve(args.runs) if args.learning_curve else build_variance_study(args.runs)
+        written = report.write(args.out)
+        print(report.markdown())
+        print(" -> " + ", ".join(map(str, written)))
         return
     if args.architectures:
         if args.tuning:

@@ -124,6 +124,11 @@ class StudyDataModule(L.LightningDataModule):
         samples_per_epoch: training episodes drawn per epoch (several shuffled passes when
             larger than the split). Small-scale runs use it to keep the study's epoch-counted
             schedule (LR patience) meaningful.
+        test_seed: the seed drawing the test sets (null: ``seed``); every run of a study so far
+            draws them with the dataset seed 0.
+        more_test_seeds: further draws of every test set, evaluated beside it and reported as
+            ``<set>_draw<seed>`` (e.g. ``test_generalization_v1_draw1``): how much a result
+            depends on which test episodes were drawn.
         train_first: train on the first n episodes of the training split only (null: all): a
             learning curve over one split, the plan of n episodes being the first n of any
             longer plan (``mmlang.data.conditions.plan_split``). ``train_final`` reports them.
@@ -136,7 +141,8 @@ class StudyDataModule(L.LightningDataModule):
     def __init__(self, condition: Condition, episodes: Mapping[str, int], image: Mapping[str, int], seed: int,
                  root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
                  generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
-                 samples_per_epoch: int | None, train_first: int | None, renderer: str | None, keys: Sequence[str] = (),
+                 samples_per_epoch: int | None, test_seed: int | None, more_test_seeds: Sequence[int],
+                 train_first: int | None, renderer: str | None, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -147,7 +153,14 @@ class StudyDataModule(L.LightningDataModule):
             raise ValueError(f"episodes lacks {missing}; give train, val and test counts")
         self.condition = condition
         self.root = anchored(root)
-        self.test_sets = list(test_sets)
+        test_seed = seed if test_seed is None else test_seed
+        if test_seed in more_test_seeds or len(set(more_test_seeds)) < len(more_test_seeds):
+            raise ValueError(f"more_test_seeds={list(more_test_seeds)} must be distinct draws other than the test "
+                             f"sets' own (test_seed {test_seed})")
+        #: The served splits: name -> (split, seed); further draws of a test set are named ``<set>_draw<seed>``.
+        served = {TRAIN: (TRAIN, seed), VAL: (VAL, seed), **{s: (s, test_seed) for s in test_sets},
+                  **{f"{s}_draw{d}": (s, d) for d in more_test_seeds for s in test_sets}}
+        self.test_sets = [name for name in served if name not in (TRAIN, VAL)]
         #: Test-loop sets, in ``test_dataloader`` order, with the names their metrics carry.
         self.test_set_names = ([f"{TRAIN}_final", f"{VAL}_final"] if report_training_sets else []) + self.test_sets
         self.keys = list(dict.fromkeys([*keys, *BATCH_KEYS]))
@@ -162,10 +175,15 @@ class StudyDataModule(L.LightningDataModule):
         self.train_first = train_first
         self.features = dict(features or {})
         world = world_from_config(**image)
-        counts = {TRAIN: episodes["train"], VAL: episodes["val"], **{s: episodes["test"] for s in self.test_sets}}
-        self.specs = {split: SplitSpec(condition, split, n, seed, world, max_frames) if renderer is None
-                      else rendered_by(SplitSpec(condition, split, n, seed, world, max_frames, renderer), renderer, self.root)
-                      for split, n in counts.items()}
+        counts = {TRAIN: episodes["train"], VAL: episodes["val"]}
+
+        def spec(split: str, split_seed: int) -> SplitSpec:
+            wanted = SplitSpec(condition, split, counts.get(split, episodes["test"]), split_seed, world, max_frames,
+                               *([] if renderer is None else [renderer]))
+            return wanted if renderer is None else rendered_by(wanted, renderer, self.root)
+
+        #: The split spec behind each served name.
+        self.specs = {name: spec(split, split_seed) for name, (split, split_seed) in served.items()}
         self.data: dict[str, TensorDict] = {}
         #: Wall time of ``prepare_data``'s phases (summed over calls): generating missing splits, caching features.
         self.seconds = {"generation": 0.0, "features": 0.0}

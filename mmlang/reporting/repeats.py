@@ -29,7 +29,7 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None, "data.renderer": None,
-                             "data.train_first": None}
+                             "data.train_first": None, "data.test_seed": None, "data.more_test_seeds": []}
 #: The rule a difference between two sets of runs is judged by: Welch's two-sided p below this.
 SIGNIFICANCE = 0.05
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json
@@ -131,7 +131,7 @@ def normalized_config(config: dict[str, Any]) -> dict[str, Any]:
         if not isinstance(node, dict):
             continue
         if dotted in ADDED_KEYS:
-            node.setdefault(leaf, ADDED_KEYS[dotted])
+            node.setdefault(leaf, copy.deepcopy(ADDED_KEYS[dotted]))
         renamed = RENAMED_VALUES.get(dotted, {})
         if isinstance(node.get(leaf), str) and node[leaf] in renamed:
             node[leaf] = renamed[node[leaf]]

@@ -6,6 +6,10 @@ _target_: mmlang.data.datamodule.StudyDataModule
 seed: 0
 root: ${paths.data_dir}
 test_sets: [test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
+# The seed drawing the test sets (null: the dataset seed), and further draws of each, evaluated
+# beside it as <set>_draw<seed>: how much a result depends on which test episodes were drawn.
+test_seed: null
+more_test_seeds: []
 # Also evaluate train and val with the final model (as train_final, val_final), as the study reports.
 report_training_sets: true
 batch_size: 32
