@@ -29,6 +29,7 @@ from mmlang.data.pixels import RESTORING_DIR, drop_pixels, restore_pixels
 from mmlang.data.storage import (
     DATA_DIR,
     META_FILE,
+    OLD_DATA_DIR,
     SPEC_FILE,
     DatasetError,
     SplitSpec,
@@ -289,20 +290,39 @@ def test_pixels_are_dropped_once_features_are_cached_and_rendered_back_byte_for_
     assert not any((root / RESTORING_DIR).rglob("*.memmap"))
 
 
-def test_a_drop_cut_off_mid_swap_is_finished_by_the_next_read(own_split, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Ctrl-C between moving the old arrays aside and moving the new ones in loses nothing."""
+def cut_off_at(monkeypatch: pytest.MonkeyPatch, moving_to: str) -> None:
+    """Ctrl-C at the rename that moves a folder to a name ending in ``moving_to``."""
+    rename = Path.rename
+
+    def interrupted(self: Path, target: Path) -> Path:
+        if str(target).endswith(moving_to):
+            raise KeyboardInterrupt
+        return rename(self, target)
+
+    monkeypatch.setattr(Path, "rename", interrupted)
+
+
+@pytest.mark.parametrize("moving_to", [OLD_DATA_DIR, f"/{DATA_DIR}"])
+def test_a_drop_or_restore_cut_off_mid_swap_loses_nothing_and_is_finished_by_rerunning(
+        own_split, monkeypatch: pytest.MonkeyPatch, moving_to: str) -> None:
+    """Ctrl-C before the old arrays are moved aside, or between that and moving the new ones in:
+    a read finds the split whole, and the same command run again completes the work."""
     spec, root, pixels = own_split
-    compute_features(spec.directory(root), MeanColour(feature_size=8), progress=False)
-
-    def interrupted(path: Path) -> None:
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr("mmlang.data.pixels.swap_in_next_arrays", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        drop_pixels(spec, root, "RESTORE")
-    assert not (spec.directory(root) / DATA_DIR).exists()  # cut off with the arrays aside
-    kept = load_split(spec, root)
-    assert "pixels" not in kept.keys() and kept["length"].min() > 0
+    path = spec.directory(root)
+    compute_features(path, MeanColour(feature_size=8), progress=False)
+    with monkeypatch.context() as patched:
+        cut_off_at(patched, moving_to)
+        with pytest.raises(KeyboardInterrupt):
+            drop_pixels(spec, root, "RESTORE")
+    assert len(load_split(spec, root)) == 3
+    assert drop_pixels(spec, root, "RESTORE") in (0, pixels.numel())  # 0: the read above finished the swap
+    assert "pixels" not in load_split(spec, root).keys()
+    with monkeypatch.context() as patched:
+        cut_off_at(patched, moving_to)
+        with pytest.raises(KeyboardInterrupt):
+            restore_pixels(spec, root, progress=False)
+    assert restore_pixels(spec, root, progress=False) == path
+    assert torch.equal(load_split(spec, root)["pixels"], pixels) and not pixels_dropped(path)
 
 
 def test_pixels_rendered_differently_are_refused(own_split) -> None:

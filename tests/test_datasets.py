@@ -227,7 +227,7 @@ def test_a_learning_curve_trains_on_the_first_episodes_of_one_split(reference, c
     alone = SplitSpec(condition, TRAIN, 3, seed=3, world=TINY_WORLD)
     generation.generate(alone, tmp_path, workers=1, progress=False)
     assert len(served) == 3 and _same(served, load_split(alone, tmp_path))
-    assert len(next(iter(dm.test_dataloader()))) == 1  # train_final reports the 3 trained on
+    assert len(dm.test_dataloader()[0].dataset) == 3  # train_final reports the 3 trained on
     with pytest.raises(ValueError, match=r"train_first=7 must be null or a number of episodes from 1 to the training split's 6"):
         StudyDataModule(condition, **{**settings, "train_first": 7})
 

@@ -439,7 +439,7 @@ def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Pa
     assert small["generalization"].mean == pytest.approx(whole["generalization"].mean - 0.41, abs=1e-9)
     assert small["val"] == whole["val"] and small["generalization"].n == 3
     row = next(line for line in curve.markdown().splitlines() if line.startswith("| V1 C6 O4 A4 | 120 |"))
-    assert row.endswith("| -41.0 (p < 0.001) |")
+    assert row.endswith("| -41.0 against 480 (p < 0.001) |")
     assert all(p.is_file() for p in curve.write(tmp_path / "table"))
     other = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / "seed_0" / "results.json"
     run = json.loads(other.read_text())
@@ -475,6 +475,7 @@ def test_the_variance_study_tells_the_test_draw_s_share_from_the_seeds(tmp_path:
     assert spreads["training seed"] == pytest.approx(stats.tstd(own)) == pytest.approx(spreads["as the grid reports"])
     means, p = study.draw_means("test_generalization_v1", 3)
     assert means == pytest.approx([sum(own) / 3 + 0.05 * t for t in range(3)])
+    assert p == 0.0  # every run 5 points up per draw: blocked by run, no residual (a one-way test would not see it)
     assert study.draw_means("test_generalization_v1", 1)[1] == pytest.approx(1.0)
     assert "| test_generalization_v1 | 9 x 3 |" in study.markdown()
     assert all(p.is_file() for p in study.write(tmp_path / "table"))

@@ -55,11 +55,14 @@ def main() -> None:
                         help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
     parser.add_argument("--tuning", nargs="+", metavar="FOLDER",
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
-    parser.add_argument("--learning-curve", action="store_true",
+    report = parser.add_mutually_exclusive_group()
+    report.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
-    parser.add_argument("--variance", action="store_true",
+    report.add_argument("--variance", action="store_true",
                         help="RUNS are grid=data_seeds's: split each test accuracy's spread into its sources")
     args = parser.parse_args()
+    if (args.learning_curve or args.variance) and args.architectures:
+        parser.error("--learning-curve and --variance read RUNS alone; --architectures is another report")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
     if args.learning_curve or args.variance:

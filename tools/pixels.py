@@ -12,6 +12,8 @@ recorded when it was generated. Both resume where they stopped.
 
 from __future__ import annotations
 
+import shlex
+
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
@@ -29,7 +31,7 @@ def main(cfg: DictConfig) -> None:
         raise ConfigError(f"action={cfg.action!r}: choose one of {', '.join(ACTIONS)}")
     datamodule = build_data(cfg)  # the same checks, and the same splits, as train.py
     overrides = [o for o in HydraConfig.get().overrides.task if not o.startswith("action=")]
-    restore = " ".join([".venv/bin/python tools/pixels.py action=restore", *overrides])
+    restore = " ".join([".venv/bin/python tools/pixels.py action=restore", *map(shlex.quote, overrides)])
     freed = 0
     for split, spec in datamodule.specs.items():
         if cfg.action == "drop":

@@ -1,8 +1,9 @@
 # @package _global_
-# The learning curve at the large scale: the same runs as grid=large, trained on the first 480,
-# 1000 and 2500 episodes of its 5000-episode training split (data.train_first; the 5000 point is
-# grid=large's own run), every size with the same 30 epochs of 5000 draws, the same validation
-# and test sets (mmlang.data.conditions.LEARNING_CURVE_CONDITIONS x 3 sizes x 3 seeds):
+# The learning curve at the large scale: three of grid=large's experiments
+# (mmlang.data.conditions.LEARNING_CURVE_CONDITIONS) trained on the first 480, 1000 and 2500
+# episodes of their 5000-episode training split (data.train_first; the 5000 point is grid=large's
+# own run), every size with the same 30 epochs of 5000 draws and the same validation and test
+# sets; 3 conditions x 3 sizes x 3 seeds:
 #   python train.py -m grid=learning_curve
 # Runs write outputs/grid/large/<experiment>/train_<n>/seed_<k>/ and copy their results.json to
 # experiments/results/large_learning_curve/ (committed).

@@ -25,6 +25,7 @@ from mmlang.data.storage import require_pixels
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
+from mmlang.reporting.repeats import normalized_config
 from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
 
 log = logging.getLogger(__name__)
@@ -77,8 +78,9 @@ def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModul
         if saved is not None:
             cfg.model = OmegaConf.create(saved)
         if cfg.analysis.data == "run":
-            cfg.data = OmegaConf.create(run_config(path)["data"])
+            cfg.data = OmegaConf.create(normalized_config(run_config(path))["data"])  # a run of any age
         cfg.data.test_sets = [s for s in sets if s in TEST_SPLITS]
+        cfg.data.more_test_seeds = []  # the analysed sets only
         cfg.data.report_training_sets = False
     model = build_model(cfg)
     state = check_checkpoint_fits(path, model, OmegaConf.to_container(cfg.model, resolve=True))

@@ -186,6 +186,12 @@ def _shuffled(interactions: Iterable[Interaction], *salt: Any) -> list[Interacti
     return sorted(interactions, key=lambda i: (stable_hash(*salt, i.sentence), i.ids))
 
 
+def test_draw_name(split: str, seed: int) -> str:
+    """The name a further draw of the test set ``split`` (drawn with ``seed``) is served and
+    reported under: ``test_generalization_v1_draw1``."""
+    return f"{split}_draw{seed}"
+
+
 def episode_seed(seed: int, split: str, index: int) -> int:
     """Seed of one episode's randomness, a function of (seed, split, index) only."""
     return stable_hash("episode", seed, split, index)

@@ -12,7 +12,7 @@ import torch
 from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
-from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition
+from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition, test_draw_name
 from mmlang.data.features import FeatureExtractor, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SplitSpec, load_split, rendered_by, require_pixels, world_from_config
@@ -148,6 +148,8 @@ class StudyDataModule(L.LightningDataModule):
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
         if unknown:
             raise ValueError(f"unknown test sets {unknown}; valid: {', '.join(TEST_SPLITS)}")
+        if len(set(test_sets)) < len(test_sets):
+            raise ValueError(f"test_sets={list(test_sets)} names a set twice; name each once")
         missing = [k for k in ("train", "val", "test") if k not in episodes]
         if missing:
             raise ValueError(f"episodes lacks {missing}; give train, val and test counts")
@@ -157,9 +159,10 @@ class StudyDataModule(L.LightningDataModule):
         if test_seed in more_test_seeds or len(set(more_test_seeds)) < len(more_test_seeds):
             raise ValueError(f"more_test_seeds={list(more_test_seeds)} must be distinct draws other than the test "
                              f"sets' own (test_seed {test_seed})")
-        #: The served splits: name -> (split, seed); further draws of a test set are named ``<set>_draw<seed>``.
+        #: The served splits: name -> (split, seed); further draws of a test set are named by ``test_draw_name``.
         served = {TRAIN: (TRAIN, seed), VAL: (VAL, seed), **{s: (s, test_seed) for s in test_sets},
-                  **{f"{s}_draw{d}": (s, d) for d in more_test_seeds for s in test_sets}}
+                  **{test_draw_name(s, d): (s, d) for d in more_test_seeds for s in test_sets}}
+        #: The test sets served, further draws included (``data.test_sets`` names the sets drawn).
         self.test_sets = [name for name in served if name not in (TRAIN, VAL)]
         #: Test-loop sets, in ``test_dataloader`` order, with the names their metrics carry.
         self.test_set_names = ([f"{TRAIN}_final", f"{VAL}_final"] if report_training_sets else []) + self.test_sets

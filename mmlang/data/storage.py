@@ -45,8 +45,8 @@ META_FILE = "metadata.json"
 DATA_DIR = "episodes"
 #: Present while a split's pixels are dropped (``mmlang.data.pixels``): what was dropped, how to restore.
 PIXELS_DROPPED_FILE = "pixels_dropped.json"
-#: Where ``mmlang.data.pixels`` builds a split's next arrays before it swaps them in.
-NEXT_DATA_DIR = "episodes.next"
+#: Where ``mmlang.data.pixels`` builds a split's next arrays, and moves its current ones, in a swap.
+NEXT_DATA_DIR, OLD_DATA_DIR = "episodes.next", "episodes.old"
 
 log = logging.getLogger(__name__)
 
@@ -203,6 +203,12 @@ def space_errors_explained(target: Path, what: str, need: int) -> Iterator[None]
                             "same command, it resumes where it stopped") from error
 
 
+def folder_lock(path: Path) -> FileLock:
+    """The lock of the folder ``path`` (``<path>.lock``), one per process and re-entrant, so a
+    holder may call what takes it again."""
+    return FileLock(path.with_name(f"{path.name}.lock"), is_singleton=True)
+
+
 def make_once(path: Path, finished: Callable[[], bool], make: Callable[[], None], doing: str) -> None:
     """``make()`` the folder ``path`` unless ``finished()``, holding ``<path>.lock`` meanwhile:
     a second process making the same folder waits (and logs for whom), then reuses what the
@@ -210,7 +216,7 @@ def make_once(path: Path, finished: Callable[[], bool], make: Callable[[], None]
     if finished():
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    lock = FileLock(path.with_name(f"{path.name}.lock"))
+    lock = folder_lock(path)
     holder = path.with_name(f"{path.name}.lock.holder")
     try:
         lock.acquire(timeout=0)
@@ -268,15 +274,17 @@ def require_pixels(path: Path, why: str) -> None:
 
 
 def swap_in_next_arrays(path: Path) -> None:
-    """Finish a swap of ``path``'s arrays that ``mmlang.data.pixels`` began: its next arrays,
-    complete once the old ones are moved aside, replace them. A no-op when none is pending, so
-    a swap cut off at any point is finished by the next open."""
-    data, staged = path / DATA_DIR, path / NEXT_DATA_DIR
-    old = path / f"{DATA_DIR}.old"
-    if staged.is_dir() and old.is_dir() and not data.exists():
-        staged.rename(data)
-    if old.is_dir() and data.is_dir():
-        shutil.rmtree(old)
+    """Finish a swap of ``path``'s arrays that ``mmlang.data.pixels`` began (holding the
+    folder's lock): its next arrays, complete once the old ones are moved aside, replace them.
+    A no-op when none is pending, so a swap cut off at any point is finished by the next open."""
+    data, staged, old = path / DATA_DIR, path / NEXT_DATA_DIR, path / OLD_DATA_DIR
+    if not old.is_dir():
+        return
+    with folder_lock(path):
+        if staged.is_dir() and old.is_dir() and not data.exists():
+            staged.rename(data)
+        if old.is_dir() and data.is_dir():
+            shutil.rmtree(old)
 
 
 def open_split(path: Path) -> TensorDict:

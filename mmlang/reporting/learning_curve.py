@@ -50,19 +50,21 @@ class LearningCurve:
 
     def markdown(self) -> str:
         lines = ["| condition | training episodes | runs | " + " | ".join(label for label, _ in SETS) +
-                 " | generalization against the largest |", "|" + "---|" * (len(SETS) + 4)]
+                 " | generalization against the largest set |", "|" + "---|" * (len(SETS) + 4)]
         for condition in self.conditions:
-            largest = self.points[(condition, self.sizes(condition)[-1])]["generalization"]
+            most = self.sizes(condition)[-1]
+            largest = self.points[(condition, most)]["generalization"]
             for n in self.sizes(condition):
                 point = self.points[(condition, n)]
-                test = welch(point["generalization"], largest) if n != self.sizes(condition)[-1] else None
-                against = "–" if test is None else f"{100 * test[0]:+.1f} ({p_text(test[1])})"
+                test = welch(point["generalization"], largest) if n != most else None
+                against = "–" if test is None else f"{100 * test[0]:+.1f} against {most} ({p_text(test[1])})"
                 lines.append(f"| {condition_label(condition)} | {n} | {point['generalization'].n} | " +
                              " | ".join(point[label].percent() for label, _ in SETS) + f" | {against} |")
         sizes = ", ".join(f"{name} {n}" for name, n in sorted(self.set_sizes.items()))
         lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds; every size has the same "
                       f"validation and test sets (episodes: {sizes}). Last column: the difference to the largest "
-                      "training set and Welch's two-sided p (p < 0.05 counts)."]
+                      "training set run (the whole split once grid=large's runs are passed too) and Welch's two-sided "
+                      "p (p < 0.05 counts)."]
         return "\n".join(lines) + "\n"
 
     def plot(self, path: str | Path) -> Path:

@@ -9,9 +9,12 @@ For each test set, over the accuracies y[d, k, t] (data seed d, training seed k,
 - as the grid reports it: sqrt(mean over d, t of the variance over k), the spread of three
   training seeds on one data draw and one test draw.
 These are the spreads seen when only that source varies (sample variances, not variance
-components corrected for the other sources). Whether the draws differ in their mean is tested
-by a one-way ANOVA over the test draws (each draw's values over every run), and one over the
-data seeds (each run's mean over the test draws); p < ``repeats.SIGNIFICANCE`` counts.
+components corrected for the other sources). Whether the test draws differ in their mean is
+tested by a two-way ANOVA without replication, every run a block (each run is scored on every
+draw: F = the draws' mean square over the residual's of the additive model); whether the data
+seeds do, by a one-way ANOVA over the data seeds (each run's mean over the test draws: the
+training runs are independent). p < ``repeats.SIGNIFICANCE`` counts; without any spread, p is 1
+for equal means and 0 for different ones.
 """
 
 from __future__ import annotations
@@ -25,14 +28,13 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 from scipy import stats
 
+from mmlang.data.conditions import test_draw_name
 from mmlang.reporting.repeats import differing_keys, load_runs, p_text
 from mmlang.reporting.study_table import MODE, result_files
 from mmlang.visualize import SERIES_COLOURS, save_figure
 
 #: The settings the runs of one study vary.
 VARIED_KEYS = ("seed", "data.seed")
-#: How a further draw of a test set is named among a run's metrics (``StudyDataModule``).
-DRAW_NAME = "{set}_draw{seed}"
 TABLE_FILE, FIGURE_FILE = "variance.md", "variance.png"
 
 
@@ -67,14 +69,18 @@ class VarianceStudy:
         }
 
     def draw_means(self, name: str, position: int) -> tuple[list[float], float]:
-        """Mean accuracy per test draw (``position`` 3: every run's value on it) or per data seed
-        (1: each of its runs' mean over the test draws), and the one-way ANOVA's p."""
+        """Mean accuracy per test draw (``position`` 3) or per data seed (1), and the p of the
+        module docstring's ANOVA."""
         data, train, test = self.axis(1), self.axis(2), self.axis(3)
         if position == 3:
-            groups = [[self.y(name, d, k, t) for d in data for k in train] for t in test]
-        else:
-            groups = [[statistics.fmean(self.y(name, d, k, t) for t in test) for k in train] for d in data]
-        return [statistics.fmean(g) for g in groups], float(stats.f_oneway(*groups).pvalue)
+            table = [[self.y(name, d, k, t) for t in test] for d in data for k in train]  # a row per run
+            means = [statistics.fmean(column) for column in zip(*table)]
+            return means, _blocked_anova(table)
+        groups = [[statistics.fmean(self.y(name, d, k, t) for t in test) for k in train] for d in data]
+        means = [statistics.fmean(g) for g in groups]
+        if all(statistics.variance(g) == 0 for g in groups):
+            return means, 1.0 if len(set(means)) == 1 else 0.0
+        return means, float(stats.f_oneway(*groups).pvalue)
 
     def markdown(self) -> str:
         components = ("test draw", "training seed", "data seed", "as the grid reports")
@@ -121,6 +127,21 @@ class VarianceStudy:
         return [out / TABLE_FILE, self.plot(out / FIGURE_FILE)]
 
 
+def _blocked_anova(table: list[list[float]]) -> float:
+    """p of the column (treatment) effect in a two-way ANOVA without replication: rows are
+    blocks, columns treatments, the additive model's residual the error."""
+    rows, columns = len(table), len(table[0])
+    grand = statistics.fmean(v for row in table for v in row)
+    row_means = [statistics.fmean(row) for row in table]
+    column_means = [statistics.fmean(column) for column in zip(*table)]
+    treatment = rows * sum((m - grand) ** 2 for m in column_means) / (columns - 1)
+    residual = sum((table[i][j] - row_means[i] - column_means[j] + grand) ** 2
+                   for i in range(rows) for j in range(columns)) / ((rows - 1) * (columns - 1))
+    if residual < 1e-15:
+        return 1.0 if treatment < 1e-15 else 0.0
+    return float(stats.f.sf(treatment / residual, columns - 1, (rows - 1) * (columns - 1)))
+
+
 def build_variance_study(paths: Iterable[str | Path]) -> VarianceStudy:
     """The study of every run under ``paths``; refuses runs that differ in anything but the data
     and training seeds (and places), runs evaluated on other test draws, and a run given twice,
@@ -130,9 +151,9 @@ def build_variance_study(paths: Iterable[str | Path]) -> VarianceStudy:
     first = runs[0]["config"]["data"]
     draws = [first["test_seed"], *first["more_test_seeds"]] if first.get("more_test_seeds") else []
     if len(draws) < 2 or draws[0] is None:
-        raise ValueError(f"{files[0]} was not evaluated on the same several draws of the test sets as every run "
-                         "(data.test_seed and data.more_test_seeds); run grid=data_seeds to tell the test draw's "
-                         "share from the seeds'")
+        raise ValueError(f"{files[0]} has data.test_seed={first.get('test_seed')} and data.more_test_seeds="
+                         f"{first.get('more_test_seeds', [])}: a variance study needs one fixed test seed and at least "
+                         "one more draw for every run (grid=data_seeds: test_seed 0, more_test_seeds [1, 2])")
     values: dict[tuple[str, int, int, int], float] = {}
     sizes: dict[str, int] = {}
     seen: dict[tuple[int, int], Path] = {}
@@ -146,7 +167,7 @@ def build_variance_study(paths: Iterable[str | Path]) -> VarianceStudy:
         seen[(d, k)] = file
         for name in run["config"]["data"]["test_sets"]:
             for t in draws:
-                metric = name if t == draws[0] else DRAW_NAME.format(set=name, seed=t)
+                metric = name if t == draws[0] else test_draw_name(name, t)
                 values[(name, d, k, t)] = run["metrics"][metric][MODE]["sentence_acc"]
             sizes[name] = int(run["metrics"][name][MODE]["n_sentences"])
     study = VarianceStudy(values, sizes)
