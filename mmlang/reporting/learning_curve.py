@@ -12,12 +12,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import matplotlib.pyplot as plt
 
 from mmlang.data.conditions import condition_label
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, p_text, welch
+from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, MODE, result_files, seeds_of, uses_joints, visibility
 from mmlang.visualize import SERIES_COLOURS, save_figure
 
@@ -25,7 +26,6 @@ from mmlang.visualize import SERIES_COLOURS, save_figure
 CURVE_KEY = "data.train_first"
 #: Columns: (label, set name; {v} is the condition's visibility).
 SETS = (("val", "val_final"), ("constant", "test_constant_{v}"), ("generalization", "test_generalization_{v}"))
-TABLE_FILE, FIGURE_FILE = "learning_curve.md", "learning_curve.png"
 
 
 def training_episodes(run: dict[str, Any]) -> int:
@@ -35,8 +35,11 @@ def training_episodes(run: dict[str, Any]) -> int:
 
 
 @dataclass(frozen=True)
-class LearningCurve:
+class LearningCurve(TableAndFigure):
     """Per (condition, training episodes): the seeds' spreads of each of ``SETS``."""
+
+    table_file: ClassVar[str] = "learning_curve.md"
+    figure_file: ClassVar[str] = "learning_curve.png"
 
     points: dict[tuple[str, int], dict[str, Spread]]
     set_sizes: dict[str, int]  # episodes per evaluated set, as the runs report them
@@ -85,11 +88,6 @@ class LearningCurve:
         axes[0].legend(fontsize=8)
         return save_figure(fig, path)
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / TABLE_FILE).write_text(self.markdown())
-        return [out / TABLE_FILE, self.plot(out / FIGURE_FILE)]
 
 
 def build_learning_curve(paths: Iterable[str | Path]) -> LearningCurve:

@@ -14,11 +14,12 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
 from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of, learning_rate
 from mmlang.reporting.repeats import differing_keys, load_runs
+from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import MODE, result_files, uses_joints
 from mmlang.visualize import accuracy_heatmap
 
@@ -26,12 +27,14 @@ from mmlang.visualize import accuracy_heatmap
 TRIAL_KEY = "model.optimizer.lr"
 #: The seed every trial runs.
 TRIAL_SEED = 0
-TABLE_FILE, FIGURE_FILE = "tuning_table.md", "tuning_validation.png"
 
 
 @dataclass(frozen=True)
-class TuningTable:
+class TuningTable(TableAndFigure):
     """Final validation sentence accuracy per (architecture, learning rate, condition)."""
+
+    table_file: ClassVar[str] = "tuning_table.md"
+    figure_file: ClassVar[str] = "tuning_validation.png"
 
     val: dict[tuple[str, float, str], float]
     val_episodes: tuple[int, ...]  # the validation sets' sizes seen
@@ -85,11 +88,6 @@ class TuningTable:
                                 "tuning: mean validation sentence accuracy over " +
                                 ", ".join(condition_label(c) for c in TUNING_CONDITIONS))
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / TABLE_FILE).write_text(self.markdown())
-        return [out / TABLE_FILE, self.plot(out / FIGURE_FILE)]
 
 
 def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Path]) -> TuningTable:

@@ -24,23 +24,27 @@ import statistics
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import matplotlib.pyplot as plt
 from scipy import stats
 
 from mmlang.data.conditions import test_draw_name
 from mmlang.reporting.repeats import differing_keys, load_runs, p_text
+from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import MODE, result_files
 from mmlang.visualize import SERIES_COLOURS, save_figure
 
 #: The settings the runs of one study vary.
 VARIED_KEYS = ("seed", "data.seed")
-TABLE_FILE, FIGURE_FILE = "variance.md", "variance.png"
 
 
 @dataclass(frozen=True)
-class VarianceStudy:
+class VarianceStudy(TableAndFigure):
     """Sentence accuracy per (test set, data seed, training seed, test draw)."""
+
+    table_file: ClassVar[str] = "variance.md"
+    figure_file: ClassVar[str] = "variance.png"
 
     values: dict[tuple[str, int, int, int], float]
     set_sizes: dict[str, int]
@@ -120,11 +124,6 @@ class VarianceStudy:
         axes[0][0].legend(fontsize=7)
         return save_figure(fig, path)
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / TABLE_FILE).write_text(self.markdown())
-        return [out / TABLE_FILE, self.plot(out / FIGURE_FILE)]
 
 
 def _blocked_anova(table: list[list[float]]) -> float:

@@ -1,0 +1,26 @@
+"""What the one-table, one-figure reports share (tuning, learning curve, variance): writing them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import ClassVar
+
+
+class TableAndFigure:
+    """A report written as one Markdown table and one figure, under the names its class gives."""
+
+    table_file: ClassVar[str]
+    figure_file: ClassVar[str]
+
+    def markdown(self) -> str:
+        raise NotImplementedError
+
+    def plot(self, path: str | Path) -> Path:
+        raise NotImplementedError
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write the table and the figure into ``out_dir`` (made if missing); returns both paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / self.table_file).write_text(self.markdown())
+        return [out / self.table_file, self.plot(out / self.figure_file)]
