@@ -79,9 +79,10 @@ class LearningCurve(TableAndFigure):
                 ax.errorbar(sizes, [100 * s.mean for s in spreads], yerr=[100 * (s.std if s.n > 1 else 0) for s in spreads],
                             marker="o", capsize=3, color=colour, label=condition_label(condition))
             ax.set_xscale("log")
+            ax.minorticks_off()
             ax.set_xticks(sorted({n for _, n in self.points}), [str(n) for n in sorted({n for _, n in self.points})])
             ax.set_xlabel("training episodes")
-            ax.set_title(f"{label} (free-running sentence accuracy)")
+            ax.set_title(f"{'validation' if label == 'val' else label} (free-running sentence accuracy)")
             ax.set_ylim(0, 100)
             ax.grid(alpha=0.3)
         axes[0].set_ylabel("%")
