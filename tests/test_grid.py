@@ -25,10 +25,12 @@ from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
 from helpers import CONF, ROOT, compose_run, composed, run_cli
-from mmlang.data.conditions import GRID_EXPERIMENTS, STUDY_CONDITIONS
+from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING_CURVE_CONDITIONS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
 from mmlang.reporting import findings
+from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.variance import build_variance_study
 from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
 from mmlang.training import resolved_config
@@ -115,6 +117,29 @@ def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str)
     assert dict(study.data.image) == {"width": 398, "height": 224}
     assert study.hydra.runtime.choices["model/encoders/vision"] == "vgg16"
     assert study.hydra.sweep.subdir == f"{experiment}/seed_2"
+
+
+def test_the_large_scale_grid_runs_the_differing_findings_at_the_study_s_episode_counts() -> None:
+    """grid=large is grid=small but for the scale (the study's 5000/2500 episodes, 1000 per test
+    set, the same frames and read-out) and its nine experiments; the learning curve is grid=large
+    trained on the first 480, 1000 and 2500 episodes, each size in a place of its own."""
+    large = composed("grid=large", "experiment=grid/v2_c6_o4_a4", "seed=1", hydra=True)
+    small = composed("grid=small", "experiment=grid/v2_c6_o4_a4", "seed=1", hydra=True)
+    differ = set(differing_keys({"config": unresolved(small)}, {"config": unresolved(large)}))
+    assert differ == {"data.episodes.train", "data.episodes.val", "data.episodes.test", "data.batch_size",
+                      "data.samples_per_epoch"}
+    assert dict(large.data.episodes) == {"train": 5000, "val": 2500, "test": 1000} and large.data.image == small.data.image
+    assert large.grid.results_dir == str(ROOT / "experiments/results/large") and large.grid.run == "v2_c6_o4_a4/seed_1"
+    assert swept_jobs("grid=large") == [[f"experiment=grid/{e}", f"seed={s}", "grid=large"]
+                                        for e in LARGE_EXPERIMENTS for s in range(3)]
+    assert {e.removeprefix("nojoints_") for e in LARGE_EXPERIMENTS} <= set(STUDY_CONDITIONS)
+    curve = composed("grid=learning_curve", "experiment=grid/v1_c6_o4_a4", "data.train_first=1000", hydra=True)
+    assert curve.grid.run == "v1_c6_o4_a4/train_1000/seed_0" and curve.data.samples_per_epoch == 5000
+    assert curve.grid.results_dir == str(ROOT / "experiments/results/large_learning_curve")
+    jobs = swept_jobs("grid=learning_curve")
+    assert len(jobs) == len(LEARNING_CURVE_CONDITIONS) * 3 * 3 and set(LEARNING_CURVE_CONDITIONS) <= set(LARGE_EXPERIMENTS)
+    assert {a for j in jobs for a in j if a.startswith("data.train_first=")} == \
+        {"data.train_first=480", "data.train_first=1000", "data.train_first=2500"}
 
 
 def test_slurm_launcher_and_ddp_trainer_compose() -> None:
@@ -394,3 +419,66 @@ def test_a_broken_results_json_is_named_with_what_to_do(damage: str, tmp_path: P
                       f"grid.results_dir={tmp_path / 'results'}")
     with pytest.raises(BrokenFileError, match=f"{results}.*delete it and rerun the grid"):
         GridRun.of(cfg).finished(cfg)
+
+
+def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Path) -> None:
+    """From real results.json files: the grid's V1-C6-O4-A4 runs as the whole split (480), and
+    the same runs as trained on its first 120 with generalization 40 points lower (Welch:
+    significant); conditions without a curve are passed over, another schedule refused."""
+    grid = ROOT / "experiments" / "results" / "small"
+    for seed_dir in sorted((grid / "v1_c6_o4_a4").glob("seed_*")):
+        run = json.loads((seed_dir / "results.json").read_text())
+        run["config"]["data"]["train_first"] = 120
+        run["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] -= 0.4 + 0.01 * run["config"]["seed"]
+        out = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / seed_dir.name / "results.json"
+        out.parent.mkdir(parents=True)
+        out.write_text(json.dumps(run))
+    curve = build_learning_curve([tmp_path / "curve", grid / "v1_c6_o4_a4", grid / "v1_c1_o4_a4"])
+    assert set(curve.points) == {("v1_c6_o4_a4", 120), ("v1_c6_o4_a4", 480)}
+    small, whole = curve.points[("v1_c6_o4_a4", 120)], curve.points[("v1_c6_o4_a4", 480)]
+    assert small["generalization"].mean == pytest.approx(whole["generalization"].mean - 0.41, abs=1e-9)
+    assert small["val"] == whole["val"] and small["generalization"].n == 3
+    row = next(line for line in curve.markdown().splitlines() if line.startswith("| V1 C6 O4 A4 | 120 |"))
+    assert row.endswith("| -41.0 against 480 (p < 0.001) |")
+    assert all(p.is_file() for p in curve.write(tmp_path / "table"))
+    other = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / "seed_0" / "results.json"
+    run = json.loads(other.read_text())
+    run["config"]["model"]["optimizer"]["lr"] = 3e-3
+    other.write_text(json.dumps(run))
+    with pytest.raises(ValueError, match=r"not a run of the same scale and schedule .* differ in \['model.optimizer.lr'\]"):
+        build_learning_curve([grid / "v1_c6_o4_a4", tmp_path / "curve"])
+
+
+def test_the_variance_study_tells_the_test_draw_s_share_from_the_seeds(tmp_path: Path) -> None:
+    """From real results.json files: the grid's three V1-C6-O4-A4 runs as the training seeds of
+    each of three data seeds (so the data seed adds nothing), each test set's further draws 5 and
+    10 points above the first: the test draw's spread is 5 points, the data seed's 0, the
+    training seeds' that of the grid's own runs; a missing run is refused."""
+    grid = ROOT / "experiments" / "results" / "small" / "v1_c6_o4_a4"
+    for d in range(3):
+        for seed_dir in sorted(grid.glob("seed_*")):
+            run = json.loads((seed_dir / "results.json").read_text())
+            run["config"]["data"].update(seed=d, test_seed=0, more_test_seeds=[1, 2])
+            for name in run["config"]["data"]["test_sets"]:
+                for t in (1, 2):
+                    drawn = copy.deepcopy(run["metrics"][name])
+                    drawn["free_running"]["sentence_acc"] += 0.05 * t
+                    run["metrics"][f"{name}_draw{t}"] = drawn
+            out = tmp_path / f"data_{d}" / seed_dir.name / "results.json"
+            out.parent.mkdir(parents=True)
+            out.write_text(json.dumps(run))
+    study = build_variance_study([tmp_path])
+    spreads = study.spreads("test_generalization_v1")
+    own = [json.loads((s / "results.json").read_text())["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"]
+           for s in sorted(grid.glob("seed_*"))]
+    assert spreads["test draw"] == pytest.approx(0.05) and spreads["data seed"] == pytest.approx(0.0, abs=1e-12)
+    assert spreads["training seed"] == pytest.approx(stats.tstd(own)) == pytest.approx(spreads["as the grid reports"])
+    means, p = study.draw_means("test_generalization_v1", 3)
+    assert means == pytest.approx([sum(own) / 3 + 0.05 * t for t in range(3)])
+    assert p == 0.0  # every run 5 points up per draw: blocked by run, no residual (a one-way test would not see it)
+    assert study.draw_means("test_generalization_v1", 1)[1] == pytest.approx(1.0)
+    assert "| test_generalization_v1 | 9 x 3 |" in study.markdown()
+    assert all(p.is_file() for p in study.write(tmp_path / "table"))
+    (tmp_path / "data_2" / "seed_2" / "results.json").unlink()
+    with pytest.raises(ValueError, match=r"missing \(data seed, training seed\): \[\(2, 2\)\]"):
+        build_variance_study([tmp_path])

@@ -20,6 +20,18 @@ against the study's LSTM, whose runs are the grid's):
 
 --tuning adds the tuning trials' table and figure (mmlang.reporting.tuning: the learning rate each
 architecture keeps, chosen on validation only).
+
+The learning curve (mmlang.reporting.learning_curve: validation and generalization against the
+training episodes, each size tested against the whole split), from grid=learning_curve's runs and
+grid=large's:
+
+    python tools/make_table.py experiments/results/large_learning_curve experiments/results/large \
+        --learning-curve --out experiments/tables/large
+
+Where a test accuracy's spread comes from (mmlang.reporting.variance: test draw, training seed,
+data seed), from grid=data_seeds's runs:
+
+    python tools/make_table.py experiments/results/small_data_seeds --variance --out experiments/tables/small_data_seeds
 """
 
 from __future__ import annotations
@@ -28,8 +40,10 @@ import argparse
 
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
+from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_tuning_table
+from mmlang.reporting.variance import build_variance_study
 
 
 def main() -> None:
@@ -41,9 +55,22 @@ def main() -> None:
                         help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
     parser.add_argument("--tuning", nargs="+", metavar="FOLDER",
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
+    report = parser.add_mutually_exclusive_group()
+    report.add_argument("--learning-curve", action="store_true",
+                        help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
+    report.add_argument("--variance", action="store_true",
+                        help="RUNS are grid=data_seeds's: split each test accuracy's spread into its sources")
     args = parser.parse_args()
+    if (args.learning_curve or args.variance) and args.architectures:
+        parser.error("--learning-curve and --variance read RUNS alone; --architectures is another report")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
+    if args.learning_curve or args.variance:
+        report = build_learning_curve(args.runs) if args.learning_curve else build_variance_study(args.runs)
+        written = report.write(args.out)
+        print(report.markdown())
+        print(" -> " + ", ".join(map(str, written)))
+        return
     if args.architectures:
         if args.tuning:
             tuning = build_tuning_table(args.tuning, [*args.architectures, *args.runs])

@@ -6,11 +6,18 @@ _target_: mmlang.data.datamodule.StudyDataModule
 seed: 0
 root: ${paths.data_dir}
 test_sets: [test_constant_v1, test_generalization_v1, test_constant_v2, test_generalization_v2]
+# The seed drawing the test sets (null: the dataset seed), and further draws of each, evaluated
+# beside it as <set>_draw<seed>: how much a result depends on which test episodes were drawn.
+test_seed: null
+more_test_seeds: []
 # Also evaluate train and val with the final model (as train_final, val_final), as the study reports.
 report_training_sets: true
 batch_size: 32
 # Training episodes per epoch (null: one pass); see conf/scale/small.yaml.
 samples_per_epoch: null
+# Train on the first n episodes of the training split only (null: all of it): a learning curve
+# over one split, since the plan of n episodes is the first n of any longer plan.
+train_first: null
 num_workers: 0
 pin_memory: false
 # Frames per episode slot; an interaction that would take longer is retried with a new placement.
