@@ -367,10 +367,8 @@ TUNING_CONDITIONS: tuple[str, ...] = ("v2_c6_o4_a4", "v2_c1_o9_notx_a4")
 #: The large scale's experiments (conf/grid/large.yaml: the study's episode counts): the
 #: findings that differ from the study at the small scale (more objects at C6, notX against X at
 #: C1-O9, the joints) and V2's overfitting, in sweep order (the default condition first).
-LARGE_EXPERIMENTS: tuple[str, ...] = (
-    "v1_c6_o4_a4", "v1_c6_o9_notx_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
-    *(NO_JOINTS_PREFIX + c for c in ("v1_c6_o4_a4", "v1_c6_o9_notx_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4")),
-    "v2_c6_o4_a4")
+_LARGE_V1: tuple[str, ...] = ("v1_c6_o4_a4", "v1_c6_o9_notx_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4")
+LARGE_EXPERIMENTS: tuple[str, ...] = (*_LARGE_V1, *(NO_JOINTS_PREFIX + c for c in _LARGE_V1), "v2_c6_o4_a4")
 #: The learning curve's conditions (conf/grid/learning_curve.yaml): trained on the first n
 #: episodes of the large scale's training split.
 LEARNING_CURVE_CONDITIONS: tuple[str, ...] = ("v1_c6_o4_a4", "v2_c6_o4_a4", "v1_c1_o9_notx_a4")

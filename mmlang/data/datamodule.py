@@ -181,9 +181,10 @@ class StudyDataModule(L.LightningDataModule):
         counts = {TRAIN: episodes["train"], VAL: episodes["val"]}
 
         def spec(split: str, split_seed: int) -> SplitSpec:
-            wanted = SplitSpec(condition, split, counts.get(split, episodes["test"]), split_seed, world, max_frames,
-                               *([] if renderer is None else [renderer]))
-            return wanted if renderer is None else rendered_by(wanted, renderer, self.root)
+            n = counts.get(split, episodes["test"])
+            if renderer is None:
+                return SplitSpec(condition, split, n, split_seed, world, max_frames)
+            return rendered_by(SplitSpec(condition, split, n, split_seed, world, max_frames, renderer), renderer, self.root)
 
         #: The split spec behind each served name.
         self.specs = {name: spec(split, split_seed) for name, (split, split_seed) in served.items()}

@@ -80,10 +80,8 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
     def finished() -> bool:
         return (directory / INFO_FILE).exists() and bool(_open_cache(directory, extractor)[DONE].all())
 
-    if not finished():
-        require_pixels(Path(split_path), f"caching the features of {extractor.fingerprint}")
-
     def compute() -> None:
+        require_pixels(Path(split_path), f"caching the features of {extractor.fingerprint}")
         if not (directory / INFO_FILE).exists():
             check_space(need, directory, f"feature cache {directory.name} of {Path(split_path).name}",
                         "free space, or cache fewer or smaller features")

@@ -84,9 +84,8 @@ def drop_pixels(spec: SplitSpec, root: str | Path, restore_command: str) -> int:
         if not caches:
             raise DatasetError(f"{path} has no finished feature cache, so its pixels are all it has; cache "
                                "features first (train.py does, in prepare_data) and drop the pixels then")
-        load_split(spec, root, verify=True)  # the pixels go only if they are the recorded ones
+        kept = load_split(spec, root, verify=True).exclude(PIXELS)  # the pixels go only if they are the recorded ones
         freed = _pixels_file(path / DATA_DIR).stat().st_size
-        kept = open_split(path).exclude(PIXELS)
         staged = path / NEXT_DATA_DIR
         shutil.rmtree(staged, ignore_errors=True)
         TensorDict({k: v.clone() for k, v in kept.items()}, batch_size=kept.batch_size).memmap(prefix=staged)
