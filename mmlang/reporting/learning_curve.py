@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import matplotlib.pyplot as plt
 
 from mmlang.data.conditions import condition_label
-from mmlang.reporting.repeats import Spread, differing_keys, load_runs, p_text, welch
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, p_text, welch
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, MODE, result_files, seeds_of, uses_joints, visibility
 from mmlang.visualize import SERIES_COLOURS, save_figure
@@ -67,11 +67,12 @@ class LearningCurve(TableAndFigure):
         lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds; every size has the same "
                       f"validation and test sets (episodes: {sizes}). Last column: the difference to the largest "
                       "training set run (the whole split once grid=large's runs are passed too) and Welch's two-sided "
-                      "p (p < 0.05 counts)."]
+                      f"p (p < {SIGNIFICANCE} counts)."]
         return "\n".join(lines) + "\n"
 
     def plot(self, path: str | Path) -> Path:
         fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+        ticks = sorted({n for _, n in self.points})
         for ax, label in zip(axes, ("generalization", "val")):
             for colour, condition in zip(SERIES_COLOURS, self.conditions):
                 sizes = self.sizes(condition)
@@ -80,7 +81,7 @@ class LearningCurve(TableAndFigure):
                             marker="o", capsize=3, color=colour, label=condition_label(condition))
             ax.set_xscale("log")
             ax.minorticks_off()
-            ax.set_xticks(sorted({n for _, n in self.points}), [str(n) for n in sorted({n for _, n in self.points})])
+            ax.set_xticks(ticks, [str(n) for n in ticks])
             ax.set_xlabel("training episodes")
             ax.set_title(f"{'validation' if label == 'val' else label} (free-running sentence accuracy)")
             ax.set_ylim(0, 100)
@@ -88,7 +89,6 @@ class LearningCurve(TableAndFigure):
         axes[0].set_ylabel("%")
         axes[0].legend(fontsize=8)
         return save_figure(fig, path)
-
 
 
 def build_learning_curve(paths: Iterable[str | Path]) -> LearningCurve:
