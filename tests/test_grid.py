@@ -30,6 +30,7 @@ from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.scales import build_scale_comparison, fit_gap
 from mmlang.reporting.variance import build_variance_study
 from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
@@ -447,6 +448,43 @@ def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Pa
     other.write_text(json.dumps(run))
     with pytest.raises(ValueError, match=r"not a run of the same scale and schedule .* differ in \['model.optimizer.lr'\]"):
         build_learning_curve([grid / "v1_c6_o4_a4", tmp_path / "curve"])
+
+
+def test_two_scales_side_by_side_test_each_condition_and_rejudge_the_findings(tmp_path: Path) -> None:
+    """From real results.json files: grid=large's V1-C6-O4-A4 runs beside the small grid's, and a
+    V1-C6-O9-notX-A4 at the large scale made of them with generalization 30 points lower: each
+    condition's scales are Welch-tested, the fit gap is train minus val per seed, and finding 2
+    on that pair is judged at both scales (the small grid's real verdict, "opposite" at the
+    large); the scales passed the wrong way round are refused."""
+    small, large = ROOT / "experiments" / "results" / "small", ROOT / "experiments" / "results" / "large"
+    for seed_dir in sorted((large / "v1_c6_o4_a4").glob("seed_*")):
+        run = json.loads((seed_dir / "results.json").read_text())
+        run["config"]["data"]["condition"]["name"] = "v1_c6_o9_notx_a4"
+        run["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] -= 0.3 + 0.01 * run["config"]["seed"]
+        out = tmp_path / "large" / "v1_c6_o9_notx_a4" / seed_dir.name / "results.json"
+        out.parent.mkdir(parents=True)
+        out.write_text(json.dumps(run))
+    shutil.copytree(large / "v1_c6_o4_a4", tmp_path / "large" / "v1_c6_o4_a4")
+    smaller_runs = [small / "v1_c6_o4_a4", small / "v1_c6_o9_notx_a4", small / "v1_c1_o4_a4"]
+    comparison = build_scale_comparison(smaller_runs, [tmp_path / "large"])
+    assert comparison.keys == [("v1_c6_o4_a4", True), ("v1_c6_o9_notx_a4", True)]  # the larger scale's only
+    text = comparison.markdown()
+    small_gen = comparison.smaller.spread("v1_c6_o4_a4", True, "test_generalization_{v}")
+    large_gen = comparison.larger.spread("v1_c6_o4_a4", True, "test_generalization_{v}")
+    diff, p = welch(large_gen, small_gen)
+    row = next(line for line in text.splitlines() if line.startswith("| V1 C6 O4 A4 |"))
+    assert f"| {small_gen.percent()} | {large_gen.percent()} | {100 * diff:+.1f} (p = {p:.3f}) |" in row
+    train, val = (comparison.larger.spread("v1_c6_o4_a4", True, s) for s in ("train_final", "val_final"))
+    assert fit_gap(comparison.larger, "v1_c6_o4_a4", True).values == tuple(t - v for t, v in zip(train.values, val.values))
+    assert "train 480 episodes" in text and "val 60 against 2500; generalization 250 against 1000" in text
+    small_pair = next(p for p in findings.judge(comparison.smaller)
+                      if p.before == ("v1_c6_o4_a4", True) and p.after == ("v1_c6_o9_notx_a4", True))
+    judged = next(line for line in text.splitlines() if "(O4 -> O9-notX)" in line)
+    assert f"| {100 * small_pair.test[0]:+.1f} (p = {small_pair.test[1]:.3f}), {small_pair.verdict} |" in judged
+    assert judged.endswith("(p < 0.001), opposite |")
+    assert all(p.is_file() for p in comparison.write(tmp_path / "table"))
+    with pytest.raises(ValueError, match="train on 5000 episodes and the larger's on 480"):
+        build_scale_comparison([tmp_path / "large"], smaller_runs)
 
 
 def test_the_variance_study_tells_the_test_draw_s_share_from_the_seeds(tmp_path: Path) -> None:

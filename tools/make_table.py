@@ -28,6 +28,13 @@ grid=large's:
     python tools/make_table.py experiments/results/large_learning_curve experiments/results/large \
         --learning-curve --out experiments/tables/large
 
+Two scales side by side (mmlang.reporting.scales: per condition train, val, generalization and the
+fit gap at each scale, tested between them, and the findings judged at both), from grid=large's
+runs beside the small grid's; also writes the large scale's own study table and findings:
+
+    python tools/make_table.py experiments/results/large --beside experiments/results/small \
+        --out experiments/tables/large
+
 Where a test accuracy's spread comes from (mmlang.reporting.variance: test draw, training seed,
 data seed), from grid=data_seeds's runs:
 
@@ -41,6 +48,7 @@ import argparse
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.scales import build_scale_comparison
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_tuning_table
 from mmlang.reporting.variance import build_variance_study
@@ -55,6 +63,8 @@ def main() -> None:
                         help="the comparison's runs: build the architecture table, with RUNS as the baseline's")
     parser.add_argument("--tuning", nargs="+", metavar="FOLDER",
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
+    parser.add_argument("--beside", nargs="+", metavar="FOLDER",
+                        help="a smaller scale's runs of the same conditions: add the two scales side by side")
     report = parser.add_mutually_exclusive_group()
     report.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
@@ -63,6 +73,8 @@ def main() -> None:
     args = parser.parse_args()
     if (args.learning_curve or args.variance) and args.architectures:
         parser.error("--learning-curve and --variance read RUNS alone; --architectures is another report")
+    if args.beside and (args.learning_curve or args.variance or args.architectures):
+        parser.error("--beside compares two study tables; --learning-curve, --variance and --architectures are other reports")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
     if args.learning_curve or args.variance:
@@ -81,6 +93,10 @@ def main() -> None:
         print(comparison.markdown())
         print(f"{len(comparison.cells)} cells -> " + ", ".join(map(str, written)))
         return
+    if args.beside:
+        scales = build_scale_comparison(args.beside, args.runs)
+        print(scales.markdown())
+        print("scales -> " + ", ".join(map(str, scales.write(args.out))))
     table = build_table(args.runs, args.metric)
     written = table.write(args.out)
     if args.metric == "sentence_acc":  # the findings are claims about sentence accuracy

@@ -73,7 +73,7 @@ class Pair:
         return AGREES if self.test[0] > 0 else CONTRADICTS
 
 
-def _label(key: tuple[str, bool]) -> str:
+def label(key: tuple[str, bool]) -> str:
     condition, joints = key
     return condition_label(condition) + ("" if joints else ", no joints")
 
@@ -104,7 +104,7 @@ def markdown(pairs: list[Pair]) -> str:
               "|---|---|---|---|---|---|---|---|"]
     for p in pairs:
         diff, pvalue = ("n/a", "n/a") if p.test is None else (f"{100 * p.test[0]:+.1f}", p_text(p.test[1]))
-        lines.append(f"| {p.finding.title.split(' ', 1)[0]} | {_label(p.before)} | {_label(p.after)} | "
+        lines.append(f"| {p.finding.title.split(' ', 1)[0]} | {label(p.before)} | {label(p.after)} | "
                      f"{p.before_spread.percent()} (n={p.before_spread.n}) | {p.after_spread.percent()} "
                      f"(n={p.after_spread.n}) | {diff} | {pvalue} | {p.verdict} |")
     lines += ["", f"Generalization: free-running sentence accuracy on the condition's own generalization set "

@@ -1,0 +1,143 @@
+"""Two scales of the grid side by side (e.g. the small grid's 480 training episodes against the
+study's 5000, ``grid=large``): per condition the seeds' train, validation and generalization at
+each scale and the fit gap (train minus validation, per seed), each tested between the scales;
+then the study's findings judged at each scale on the pairs both scales can test. One rule
+throughout: Welch's two-sided t-test over seeds (``repeats.SIGNIFICANCE``), as
+``mmlang.reporting.findings``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar
+
+from mmlang.data.conditions import STUDY_CONDITIONS, condition_label
+from mmlang.reporting import findings
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
+from mmlang.reporting.report import TableAndFigure
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, visibility
+from mmlang.visualize import BarSeries, grouped_accuracy_bars
+
+TRAIN, VAL = "train_final", "val_final"
+
+
+def training_episodes(table: StudyTable) -> int:
+    """The training episodes of a table's runs (its train_final set is the whole training split)."""
+    sizes = {cell.sentences.get(TRAIN) for cell in table.cells.values()}
+    if len(sizes) != 1 or None in sizes:
+        raise ValueError(f"the runs were trained on different or unrecorded numbers of episodes ({sorted(map(str, sizes))}): "
+                         "a scale's runs all share one training split size")
+    return int(sizes.pop())
+
+
+def fit_gap(table: StudyTable, condition: str, joints: bool) -> Spread | None:
+    """Train minus validation accuracy, per seed (how much of the fit does not carry over)."""
+    train, val = (table.spread(condition, joints, s) for s in (TRAIN, VAL))
+    if train is None or val is None:
+        return None
+    return Spread.of([t - v for t, v in zip(train.values, val.values)])
+
+
+def _test(after: Spread | None, before: Spread | None) -> str:
+    test = welch(after, before) if after and before else None
+    return "n/a" if test is None else f"{100 * test[0]:+.1f} ({p_text(test[1])})"
+
+
+def _verdict(pair: findings.Pair | None) -> str:
+    if pair is None:
+        return "not testable"
+    if pair.test is None:
+        return f"n/a, {pair.verdict}"
+    return f"{100 * pair.test[0]:+.1f} ({p_text(pair.test[1])}), {pair.verdict}"
+
+
+@dataclass(frozen=True)
+class ScaleComparison(TableAndFigure):
+    """The conditions of ``larger`` (every one it has), beside the same conditions in ``smaller``."""
+
+    table_file: ClassVar[str] = "scales.md"
+    figure_file: ClassVar[str] = "scales.png"
+
+    smaller: StudyTable
+    larger: StudyTable
+
+    @property
+    def keys(self) -> list[tuple[str, bool]]:
+        """(condition, joints) of the larger scale, with joints first, in the study's order."""
+        return sorted(self.larger.cells, key=lambda k: (not k[1], STUDY_CONDITIONS.index(k[0])))
+
+    def _names(self) -> tuple[str, str]:
+        return f"{training_episodes(self.smaller)} episodes", f"{training_episodes(self.larger)} episodes"
+
+    def markdown(self) -> str:
+        small, large = self._names()
+        header = ["condition", "seeds", f"train {small}", f"train {large}", f"val {small}", f"val {large}",
+                  f"generalization {small}", f"generalization {large}", "Δ generalization (Welch)",
+                  f"fit gap {small}", f"fit gap {large}", "Δ fit gap (Welch)"]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for condition, joints in self.keys:
+            row = [condition_label(condition) + ("" if joints else ", no joints")]
+            seeds = [len(t.cells[(condition, joints)].seeds) if (condition, joints) in t.cells else 0
+                     for t in (self.smaller, self.larger)]
+            row.append("/".join(map(str, seeds)))
+            for set_name in (TRAIN, VAL, GENERALIZATION):
+                spreads = [t.spread(condition, joints, set_name) for t in (self.smaller, self.larger)]
+                row += [s.percent() if s else "missing" for s in spreads]
+                if set_name == GENERALIZATION:
+                    row.append(_test(spreads[1], spreads[0]))
+            gaps = [fit_gap(t, condition, joints) for t in (self.smaller, self.larger)]
+            row += [g.percent() if g else "missing" for g in gaps] + [_test(gaps[1], gaps[0])]
+            lines.append("| " + " | ".join(row) + " |")
+        lines += ["", f"Free-running sentence accuracy (%), mean ± std over seeds (seeds: {small}/{large}); each "
+                      "condition on its own visibility's generalization set. Set sizes: "
+                      f"{self._set_sizes()}. Fit gap: train minus validation, per seed. Δ: {large} minus "
+                      f"{small}, Welch's two-sided p (p < {SIGNIFICANCE} counts).", "",
+                  self._findings_markdown()]
+        return "\n".join(lines) + "\n"
+
+    def _set_sizes(self) -> str:
+        def sizes(table: StudyTable, set_name: str) -> str:
+            found = {table.cells[k].sentences.get(set_name.format(v=visibility(k[0]))) for k in self.keys
+                     if k in table.cells}
+            return "/".join(str(n) for n in sorted(found - {None})) or "?"
+        return "; ".join(f"{label} {sizes(self.smaller, s)} against {sizes(self.larger, s)}"
+                         for label, s in (("val", VAL), ("generalization", GENERALIZATION)))
+
+    def _findings_markdown(self) -> str:
+        """Every pair the larger scale tests, with its verdict at both scales."""
+        small_pairs = {(p.finding, p.before, p.after): p for p in findings.judge(self.smaller)}
+        small, large = self._names()
+        lines = [f"| finding | before | after | {small}: Δ (Welch), verdict | {large}: Δ (Welch), verdict |",
+                 "|---|---|---|---|---|"]
+        for pair in findings.judge(self.larger):
+            before = small_pairs.get((pair.finding, pair.before, pair.after))
+            lines.append(f"| {pair.finding.title} | {findings.label(pair.before)} | {findings.label(pair.after)} | "
+                         f"{_verdict(before)} | {_verdict(pair)} |")
+        if len(lines) == 2:
+            lines.append("| (no pair of conditions differing in one knob has runs at the larger scale yet) | | | | |")
+        return "\n".join(lines)
+
+    def plot(self, path: str | Path) -> Path:
+        small, large = self._names()
+        series = {}
+        for name, table in ((small, self.smaller), (large, self.larger)):
+            spreads = [table.spread(c, j, GENERALIZATION) for c, j in self.keys]
+            series[name] = BarSeries([s.mean if s else math.nan for s in spreads],
+                                     [s.percent() if s else "missing" for s in spreads],
+                                     [0.0 if s is None or math.isnan(s.std) else s.std for s in spreads])
+        labels = ["{} {}\n{}".format(*condition_label(c).split(" ", 2)) + ("" if j else "\nno joints") for c, j in self.keys]
+        return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
+
+
+def build_scale_comparison(smaller: Iterable[str | Path], larger: Iterable[str | Path]) -> ScaleComparison:
+    """The comparison of the runs under ``larger`` with those under ``smaller`` (each one grid,
+    as ``build_table`` checks); refuses two scales of the same training size."""
+    comparison = ScaleComparison(build_table(smaller), build_table(larger))
+    small, large = (training_episodes(t) for t in (comparison.smaller, comparison.larger))
+    if small >= large:
+        raise ValueError(f"the smaller scale's runs train on {small} episodes and the larger's on {large}: pass the "
+                         "larger scale's runs as RUNS and the smaller's after --beside")
+    return comparison
