@@ -122,8 +122,9 @@ def grouped_accuracy_bars(path: str | Path, labels: Sequence[str], series: Mappi
     ax.set_ylim(0, 1.4 if vertical else 1.15 if with_errors else 1.1)
     ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel(ylabel)
-    if any(series):  # many series: beside the axes, where it covers no bar
-        ax.legend(fontsize=8, **({"loc": "upper right"} if len(series) <= 4 else {"loc": "upper left", "bbox_to_anchor": (1.0, 1.0)}))
+    if any(series):  # outside the axes, where it covers no bar's text: above them, or beside them when many
+        ax.legend(fontsize=8, **({"loc": "lower center", "bbox_to_anchor": (0.5, 1.0), "ncol": len(series)}
+                                 if len(series) <= 4 else {"loc": "upper left", "bbox_to_anchor": (1.0, 1.0)}))
     return save_figure(fig, path)
 
 
