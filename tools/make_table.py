@@ -75,6 +75,8 @@ def main() -> None:
         parser.error("--learning-curve and --variance read RUNS alone; --architectures is another report")
     if args.beside and (args.learning_curve or args.variance or args.architectures):
         parser.error("--beside compares two study tables; --learning-curve, --variance and --architectures are other reports")
+    if args.beside and args.metric != "sentence_acc":
+        parser.error(f"--beside compares sentence accuracy (its findings are claims about it), not --metric {args.metric}")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
     if args.learning_curve or args.variance:
@@ -93,11 +95,11 @@ def main() -> None:
         print(comparison.markdown())
         print(f"{len(comparison.cells)} cells -> " + ", ".join(map(str, written)))
         return
+    table = build_table(args.runs, args.metric)
     if args.beside:
-        scales = build_scale_comparison(args.beside, args.runs)
+        scales = build_scale_comparison(args.beside, table)
         print(scales.markdown())
         print("scales -> " + ", ".join(map(str, scales.write(args.out))))
-    table = build_table(args.runs, args.metric)
     written = table.write(args.out)
     if args.metric == "sentence_acc":  # the findings are claims about sentence accuracy
         written.append(findings.write(table, args.out))

@@ -15,9 +15,9 @@ from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
+from mmlang.data.conditions import ConditionName, condition_label
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
-from mmlang.reporting.study_table import GENERALIZATION, StudyTable
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, study_order
 
 FINDINGS_FILE = "findings.md"
 AGREES, CONTRADICTS, UNDECIDED = "as the study", "opposite", "undecided"
@@ -82,7 +82,7 @@ def judge(table: StudyTable, findings: tuple[Finding, ...] = FINDINGS) -> list[P
     """Every testable pair of ``table`` for each finding, in the table's condition order."""
     pairs = []
     for finding in findings:
-        for before in sorted(table.cells, key=lambda k: (not k[1], STUDY_CONDITIONS.index(k[0]))):
+        for before in sorted(table.cells, key=study_order):
             after = finding.after_of(*before)
             if after is None or after not in table.cells:
                 continue

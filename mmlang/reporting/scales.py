@@ -14,11 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from mmlang.data.conditions import STUDY_CONDITIONS, condition_label
+from mmlang.data.conditions import condition_label
 from mmlang.reporting import findings
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, visibility
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, study_order, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
 TRAIN, VAL = "train_final", "val_final"
@@ -67,7 +67,7 @@ class ScaleComparison(TableAndFigure):
     @property
     def keys(self) -> list[tuple[str, bool]]:
         """(condition, joints) of the larger scale, with joints first, in the study's order."""
-        return sorted(self.larger.cells, key=lambda k: (not k[1], STUDY_CONDITIONS.index(k[0])))
+        return sorted(self.larger.cells, key=study_order)
 
     def _names(self) -> tuple[str, str]:
         return f"{training_episodes(self.smaller)} episodes", f"{training_episodes(self.larger)} episodes"
@@ -79,7 +79,7 @@ class ScaleComparison(TableAndFigure):
                   f"fit gap {small}", f"fit gap {large}", "Δ fit gap (Welch)"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for condition, joints in self.keys:
-            row = [condition_label(condition) + ("" if joints else ", no joints")]
+            row = [findings.label((condition, joints))]
             seeds = [len(t.cells[(condition, joints)].seeds) if (condition, joints) in t.cells else 0
                      for t in (self.smaller, self.larger)]
             row.append("/".join(map(str, seeds)))
@@ -132,10 +132,11 @@ class ScaleComparison(TableAndFigure):
         return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
 
 
-def build_scale_comparison(smaller: Iterable[str | Path], larger: Iterable[str | Path]) -> ScaleComparison:
-    """The comparison of the runs under ``larger`` with those under ``smaller`` (each one grid,
-    as ``build_table`` checks); refuses two scales of the same training size."""
-    comparison = ScaleComparison(build_table(smaller), build_table(larger))
+def build_scale_comparison(smaller: Iterable[str | Path], larger: Iterable[str | Path] | StudyTable) -> ScaleComparison:
+    """The comparison of the runs under ``larger`` (or its table, already built) with those under
+    ``smaller`` (each one grid, as ``build_table`` checks); refuses two scales of the same
+    training size."""
+    comparison = ScaleComparison(build_table(smaller), larger if isinstance(larger, StudyTable) else build_table(larger))
     small, large = (training_episodes(t) for t in (comparison.smaller, comparison.larger))
     if small >= large:
         raise ValueError(f"the smaller scale's runs train on {small} episodes and the larger's on {large}: pass the "

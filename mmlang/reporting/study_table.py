@@ -218,6 +218,11 @@ class StudyTable:
         return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
 
 
+def study_order(key: tuple[str, bool]) -> tuple[bool, int]:
+    """Sort key of a (condition, joints) cell: with joints first, then the study's condition order."""
+    return not key[1], STUDY_CONDITIONS.index(key[0])
+
+
 def visibility(condition: str) -> str:
     """``v1`` or ``v2``: the first code of a condition's name."""
     return ConditionName.parse(condition).visibility
