@@ -15,9 +15,9 @@ from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from mmlang.data.conditions import ConditionName, condition_label
+from mmlang.data.conditions import ConditionName
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
-from mmlang.reporting.study_table import GENERALIZATION, StudyTable, study_order
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, cell_label, study_order
 
 FINDINGS_FILE = "findings.md"
 AGREES, CONTRADICTS, UNDECIDED = "as the study", "opposite", "undecided"
@@ -73,11 +73,6 @@ class Pair:
         return AGREES if self.test[0] > 0 else CONTRADICTS
 
 
-def label(key: tuple[str, bool]) -> str:
-    condition, joints = key
-    return condition_label(condition) + ("" if joints else ", no joints")
-
-
 def judge(table: StudyTable, findings: tuple[Finding, ...] = FINDINGS) -> list[Pair]:
     """Every testable pair of ``table`` for each finding, in the table's condition order."""
     pairs = []
@@ -104,7 +99,7 @@ def markdown(pairs: list[Pair]) -> str:
               "|---|---|---|---|---|---|---|---|"]
     for p in pairs:
         diff, pvalue = ("n/a", "n/a") if p.test is None else (f"{100 * p.test[0]:+.1f}", p_text(p.test[1]))
-        lines.append(f"| {p.finding.title.split(' ', 1)[0]} | {label(p.before)} | {label(p.after)} | "
+        lines.append(f"| {p.finding.title.split(' ', 1)[0]} | {cell_label(*p.before)} | {cell_label(*p.after)} | "
                      f"{p.before_spread.percent()} (n={p.before_spread.n}) | {p.after_spread.percent()} "
                      f"(n={p.after_spread.n}) | {diff} | {pvalue} | {p.verdict} |")
     lines += ["", f"Generalization: free-running sentence accuracy on the condition's own generalization set "

@@ -18,7 +18,7 @@ from mmlang.data.conditions import condition_label
 from mmlang.reporting import findings
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, study_order, visibility
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, cell_label, study_order, visibility
 from mmlang.visualize import BarSeries, grouped_accuracy_bars
 
 TRAIN, VAL = "train_final", "val_final"
@@ -79,7 +79,7 @@ class ScaleComparison(TableAndFigure):
                   f"fit gap {small}", f"fit gap {large}", "Δ fit gap (Welch)"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for condition, joints in self.keys:
-            row = [findings.label((condition, joints))]
+            row = [cell_label(condition, joints)]
             seeds = [len(t.cells[(condition, joints)].seeds) if (condition, joints) in t.cells else 0
                      for t in (self.smaller, self.larger)]
             row.append("/".join(map(str, seeds)))
@@ -114,7 +114,7 @@ class ScaleComparison(TableAndFigure):
                  "|---|---|---|---|---|"]
         for pair in findings.judge(self.larger):
             before = small_pairs.get((pair.finding, pair.before, pair.after))
-            lines.append(f"| {pair.finding.title} | {findings.label(pair.before)} | {findings.label(pair.after)} | "
+            lines.append(f"| {pair.finding.title} | {cell_label(*pair.before)} | {cell_label(*pair.after)} | "
                          f"{_verdict(before)} | {_verdict(pair)} |")
         if len(lines) == 2:
             lines.append("| (no pair of conditions differing in one knob has runs at the larger scale yet) | | | | |")

@@ -28,6 +28,11 @@ from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The language mode the study reports (the network's own words fed back).
 MODE = "free_running"
+
+
+def cell_label(condition: str, joints: bool) -> str:
+    """A table cell's row name: the condition's label, marked where the joints were left out."""
+    return condition_label(condition) + ("" if joints else ", no joints")
 #: The layout, from the study's naming scheme (``mmlang.data.conditions``): blocks by
 #: visibility and colour table, columns by object set and actions.
 VISIBILITIES = tuple(naming.VISIBILITIES)
@@ -149,7 +154,7 @@ class StudyTable:
                 cell = self.cells.get((condition, joints))
                 if cell is None:
                     continue
-                name = condition_label(condition) + ("" if joints else ", no joints")
+                name = cell_label(condition, joints)
                 sets = [_percent(self.spread(condition, joints, set_name)) for _, set_name in ROWS]
                 slots = " / ".join(f"{100 * cell.slots[s].mean:.1f}" if s in cell.slots else "?" for s in SLOTS)
                 lines.append("| " + " | ".join([name, str(len(cell.seeds)), *sets, slots]) + " |")
@@ -201,7 +206,7 @@ class StudyTable:
                     continue
                 cell = self.cells.get((condition, block.joints))
                 spreads = [cell.interactions.get(s) if cell else None for s in self.held_out]
-                rows.append(condition_label(condition) + ("" if block.joints else ", no joints"))
+                rows.append(cell_label(condition, block.joints))
                 values.append([s.mean if s else math.nan for s in spreads])
                 texts.append([s.percent() if s else MISSING for s in spreads])
         return accuracy_heatmap(path, rows, list(self.held_out), values, texts,
