@@ -29,10 +29,6 @@ from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 #: The language mode the study reports (the network's own words fed back).
 MODE = "free_running"
 
-
-def cell_label(condition: str, joints: bool) -> str:
-    """A table cell's row name: the condition's label, marked where the joints were left out."""
-    return condition_label(condition) + ("" if joints else ", no joints")
 #: The layout, from the study's naming scheme (``mmlang.data.conditions``): blocks by
 #: visibility and colour table, columns by object set and actions.
 VISIBILITIES = tuple(naming.VISIBILITIES)
@@ -221,6 +217,11 @@ class StudyTable:
         self.plot_joints(out / FIGURE_FILES[0])
         self.plot_interactions(out / FIGURE_FILES[1])
         return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
+
+
+def cell_label(condition: str, joints: bool) -> str:
+    """A table cell's row name: the condition's label, marked where the joints were left out."""
+    return condition_label(condition) + ("" if joints else ", no joints")
 
 
 def study_order(key: tuple[str, bool]) -> tuple[bool, int]:
