@@ -1,5 +1,5 @@
 """Where a result came from: the code (git commit, and whether the tree had uncommitted
-changes), the library versions, the renderer of its pixels and the machine it ran on.
+changes), the library versions, the renderer of its pixels, the machine it ran on and the day.
 
 Stored in every results.json, so a number in a table can be traced to the code and hardware
 that made it (``tools/make_table.py`` lists the commits of a table's runs).
@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
+from datetime import datetime, timezone
 from collections.abc import Iterable
 from importlib import metadata
 from pathlib import Path
@@ -34,6 +35,17 @@ def git_state(root: Path = PROJECT_ROOT) -> dict[str, Any]:
     except (OSError, subprocess.SubprocessError):
         return {"commit": None, "dirty": None}
     return {"commit": commit, "dirty": bool(status.strip())}
+
+
+def commit_date(commit: str, root: Path = PROJECT_ROOT) -> str | None:
+    """The day (UTC, ``YYYY-MM-DD``) ``commit`` was committed; None where git or the commit is
+    not there."""
+    try:
+        return subprocess.run(["git", "-C", str(root), "show", "-s", "--format=%cd", "--date=format-local:%Y-%m-%d",
+                               commit], capture_output=True, text=True, timeout=30, check=True,
+                              env={**os.environ, "TZ": "UTC"}).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
 
 
 def library_versions(names: Iterable[str] = LIBRARIES) -> dict[str, str | None]:
@@ -66,8 +78,17 @@ def machine() -> dict[str, Any]:
             "python": platform.python_version(), "platform": platform.platform()}
 
 
+def machine_label(recorded: dict[str, Any]) -> str:
+    """A ``machine()`` record in a few words: ``AMD EPYC, 2 cores, no GPU``."""
+    gpus = recorded.get("gpus") or []
+    names = sorted(set(gpus))
+    gpu = f"{len(gpus)} GPU{'s' if len(gpus) > 1 else ''} ({', '.join(names)})" if gpus else "no GPU"
+    return f"{recorded.get('cpu') or 'CPU unknown'}, {recorded.get('cpu_cores', '?')} cores, {gpu}"
+
+
 def provenance(renderers: Iterable[str], code: dict[str, Any] | None = None) -> dict[str, Any]:
     """Everything above, with the renderers that made the run's pixels (from its datasets'
-    specs: naming them never starts a Vulkan device); ``code``: a ``git_state()`` taken when
-    the run started (default: now)."""
-    return {**(code or git_state()), "versions": library_versions(), "renderers": sorted(set(renderers)), "machine": machine()}
+    specs: naming them never starts a Vulkan device) and the day (UTC) it was recorded;
+    ``code``: a ``git_state()`` taken when the run started (default: now)."""
+    return {**(code or git_state()), "versions": library_versions(), "renderers": sorted(set(renderers)),
+            "machine": machine(), "date": datetime.now(timezone.utc).date().isoformat()}

@@ -1,8 +1,10 @@
 """Pictures of episodes (GIFs and contact sheets with the teacher's word under each frame) and
-of results (labelled accuracy bars, side by side per series, and accuracy heatmaps)."""
+of results (labelled accuracy bars, side by side per series, and accuracy heatmaps), the latter
+stamped with what they were measured at (``stamp_figure``)."""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,7 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from PIL import Image, ImageDraw  # noqa: E402
+from PIL import Image, ImageDraw, ImageFont  # noqa: E402
 
 from mmlang.language import VOCABULARY  # noqa: E402
 
@@ -90,6 +92,28 @@ def save_figure(fig: Any, path: str | Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+    return path
+
+
+STAMP_FONT_SIZE = 11
+
+
+def stamp_figure(path: str | Path, stamp: str) -> Path:
+    """Add a band under the PNG at ``path`` carrying ``stamp`` (the commits, machine and days it
+    was measured at, ``Commits.stamp``), wrapped to the image's width; the figure above is kept
+    pixel for pixel. An empty stamp leaves the file as it is."""
+    path = Path(path)
+    if not stamp:
+        return path
+    figure = Image.open(path).convert("RGB")
+    font = ImageFont.load_default(size=STAMP_FONT_SIZE)
+    per_line = max(20, int(figure.width / (0.6 * STAMP_FONT_SIZE)))
+    lines = textwrap.wrap(stamp, per_line)
+    band = (STAMP_FONT_SIZE + 3) * len(lines) + 6
+    canvas = Image.new("RGB", (figure.width, figure.height + band), (255, 255, 255))
+    canvas.paste(figure, (0, 0))
+    ImageDraw.Draw(canvas).multiline_text((4, figure.height + 3), "\n".join(lines), fill=(90, 90, 90), font=font)
+    canvas.save(path)
     return path
 
 

@@ -197,6 +197,8 @@ def test_the_tool_analyses_a_tiny_run(arch: str, attention: bool, tiny_runs: dic
     assert {"pca_core.png", "probe_frames_core.png"} <= figures
     assert ("attention_vision.png" in figures) == attention and (analysis["attention"] == ["vision"]) == attention
     assert sorted(analysis["figures"]) == sorted(f"figures/{f}" for f in figures)
+    made = analysis["provenance"]  # what the analysis ran at, as a run's results.json records it
+    assert len(made["commit"]) == 40 and made["machine"]["cpu_cores"] >= 1 and made["date"]
 
 
 def test_a_finished_run_whose_checkpoint_is_gone_is_retrained_and_checked(tiny_runs: dict[str, Path],
@@ -238,7 +240,7 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     def run(arch: str, k: int) -> RunAnalysis:
         level = {s: 0.2 * k for s in SLOTS}
         return RunAnalysis(arch, "v1_c1_o4_a4", k, 0.1 * k + (0.5 if arch == "b" else 0), level, level,
-                           dict.fromkeys(SLOTS, "core"), dict.fromkeys(SLOTS, None), {}, False)
+                           dict.fromkeys(SLOTS, "core"), dict.fromkeys(SLOTS, None), {}, False, None)
 
     summary = AnalysisSummary([run("a", k) for k in range(4)] + [run("b", k) for k in range(3)])
     rho, p, n = summary.correlation("object", "a")

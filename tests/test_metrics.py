@@ -177,3 +177,27 @@ def test_grouped_bars_draw_every_series_or_refuse(tmp_path: Path, monkeypatch: p
     assert legends == [list(series)]
     with pytest.raises(ValueError, match=f"{len(SERIES_COLOURS) + 1} series, but colours for {len(SERIES_COLOURS)}"):
         grouped_accuracy_bars(tmp_path / "more.png", ["a", "b"], {**series, "one more": series["arch0"]}, "accuracy")
+
+
+def test_a_stamped_figure_keeps_the_plot_and_adds_the_stamp_beneath(tmp_path: Path) -> None:
+    """stamp_figure keeps every pixel of the plot and writes the stamp in a band below it, as
+    many lines as the width needs; an empty stamp leaves the file untouched."""
+    import numpy as np
+    from PIL import Image
+
+    from mmlang.visualize import accuracy_bars, stamp_figure
+
+    plot = accuracy_bars(tmp_path / "bars.png", ["a", "b"], [0.2, 0.9], ["20", "90"], "accuracy")
+    before = np.asarray(Image.open(plot).convert("RGB"))
+    unchanged = plot.read_bytes()
+    assert stamp_figure(plot, "").read_bytes() == unchanged
+    short, long = tmp_path / "short.png", tmp_path / "long.png"
+    short.write_bytes(unchanged)
+    long.write_bytes(unchanged)
+    stamp_figure(short, "measured at 0123456 · AMD EPYC, 2 cores, no GPU · 2026-12-17")
+    stamp_figure(long, " · ".join(["measured 90 runs at 0123456 (45), 89abcde (45)"] * 8))
+    stamped, longer = (np.asarray(Image.open(p).convert("RGB")) for p in (short, long))
+    assert (stamped[: before.shape[0]] == before).all() and stamped.shape[1] == before.shape[1]
+    band = stamped[before.shape[0]:]
+    assert 0 < band.shape[0] < longer.shape[0] - before.shape[0]  # the long stamp wraps onto more lines
+    assert (band < 200).any() and (band[:, -5:] == 255).all()  # text in the band, written from the left

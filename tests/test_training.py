@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
 
 import pytest
@@ -103,7 +104,8 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
 
 def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, data_dir: Path) -> None:
     """results.json names the git commit (and whether the tree was dirty), the library
-    versions, the renderer of the pixels, the machine, and the wall time of every phase."""
+    versions, the renderer of the pixels, the machine, the day, and the wall time of every
+    phase."""
     run(compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=1"))
     results = json.loads((tmp_path / "results.json").read_text())
     made = results["provenance"]
@@ -114,6 +116,7 @@ def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, dat
     assert made["renderers"] == sorted({json.loads((Path(p) / "spec.json").read_text())["renderer"]
                                         for p in results["datasets"].values()})
     assert made["machine"]["cpu_cores"] >= 1 and made["machine"]["gpu_count"] == len(made["machine"]["gpus"])
+    assert made["date"] == datetime.now(timezone.utc).date().isoformat()
     assert set(results["seconds"]) == {"data", "features", "training", "evaluation"}
     assert all(v >= 0 for v in results["seconds"].values())
     assert results["resumed_from"] is None and results["epochs_trained"] == 1

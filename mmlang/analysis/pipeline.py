@@ -1,6 +1,7 @@
 """What ``tools/analyze.py`` does: rebuild a checkpoint's model and its run's data, record the
 free-running state on every analysed set, probe it phase by phase and frame by frame, score its
-factorization, and write analysis.json and the figures into the output folder."""
+factorization, and write analysis.json (with its provenance) and the figures (stamped with it)
+into the output folder."""
 
 from __future__ import annotations
 
@@ -25,8 +26,11 @@ from mmlang.data.storage import require_pixels
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
+from mmlang.provenance import git_state, provenance
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import normalized_config
 from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
+from mmlang.visualize import stamp_figure
 
 log = logging.getLogger(__name__)
 #: Where a run records its whole config, in the order they are read.
@@ -99,6 +103,7 @@ def analyze(cfg: DictConfig) -> dict[str, Any]:
         check_settings(cfg)
         log.info("analysis: %s is done (%s), skipped", cfg.analysis.run, out / "analysis.json")
         return json.loads((out / "analysis.json").read_text())
+    code = git_state()  # the commit the analysis started from
     model, datamodule, checkpoint = build_for_analysis(cfg)
     settings, sets = cfg.analysis, list(cfg.analysis.sets)
     datamodule.prepare_data()  # missing splits and features, as training would make them
@@ -139,7 +144,11 @@ def analyze(cfg: DictConfig) -> dict[str, Any]:
         "phases": list(PHASES), "probes": probes, "factorization": scores,
         "figures": [str(f.relative_to(out)) for f in figures],
         "settings": OmegaConf.to_container(settings, resolve=True),
+        "provenance": provenance((spec.renderer for spec in datamodule.specs.values()), code),
     }
+    stamp = Commits.of([analysis]).stamp()
+    for figure in figures:
+        stamp_figure(figure, stamp)
     (out / "analysis.json").write_text(json.dumps(analysis, indent=2))
     log.info("analysis: %s (%d figures)", out / "analysis.json", len(figures))
     return analysis

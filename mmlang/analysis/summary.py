@@ -21,6 +21,7 @@ import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from scipy import stats
 
@@ -29,9 +30,10 @@ from mmlang.analysis.runs import read_run
 from mmlang.data.conditions import condition_label
 from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import p_text
 from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
-from mmlang.visualize import SERIES_COLOURS, plt, save_figure
+from mmlang.visualize import SERIES_COLOURS, plt, save_figure, stamp_figure
 
 #: The correlation's fourth "factor": the least decodable of the three, per run.
 WEAKEST = "weakest"
@@ -52,6 +54,7 @@ class RunAnalysis:
     factorization: dict[str, float | None]  # factor -> that state's factorization score
     distractor: dict[str, float]  # V2: "<factor>" -> probe accuracy of the distractor's factor (best state)
     retrained: bool
+    provenance: dict[str, Any] | None  # of the analysis (None: recorded without)
 
     def decodability(self, factor: str) -> float:
         """A factor's decodability, or with ``WEAKEST`` the lowest of the three (a sentence
@@ -89,12 +92,17 @@ def read_analysis(path: str | Path) -> RunAnalysis:
             distractor[factor] = max(found)
     return RunAnalysis(architecture_of(results), condition, int(results["config"]["seed"]), metrics["sentence_acc"],
                        {f: metrics[f"slot_acc/{f}"] for f in SLOTS}, decodable, state, factorization, distractor,
-                       analysis.get("retrained") is not None)
+                       analysis.get("retrained") is not None, analysis.get("provenance"))
 
 
 @dataclass(frozen=True)
 class AnalysisSummary:
     runs: list[RunAnalysis]
+
+    @property
+    def commits(self) -> Commits:
+        """What the analyses were made with."""
+        return Commits.of({"provenance": r.provenance} for r in self.runs)
 
     def correlation(self, factor: str, architecture: str | None = None) -> tuple[float, float, int] | None:
         """Spearman's (rho, two-sided p, n) between ``factor``'s decodability (a slot, or
@@ -165,7 +173,8 @@ class AnalysisSummary:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         (out / TABLE_FILE).write_text(self.markdown())
-        return [out / TABLE_FILE, self.plot_knows_vs_says(out / SCATTER_FILE), self.plot_correlation(out / CORRELATION_FILE)]
+        figures = (self.plot_knows_vs_says(out / SCATTER_FILE), self.plot_correlation(out / CORRELATION_FILE))
+        return [out / TABLE_FILE, *(stamp_figure(figure, self.commits.stamp()) for figure in figures)]
 
 
 def summarize(paths: Iterable[str | Path]) -> AnalysisSummary:

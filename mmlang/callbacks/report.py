@@ -20,7 +20,8 @@ from mmlang.language import VOCABULARY
 from mmlang.metrics import decode_sentences, sentence_text
 from mmlang.models import parameter_counts
 from mmlang.provenance import git_state, provenance
-from mmlang.visualize import accuracy_bars, confusion_matrix_figure
+from mmlang.reporting.commits import Commits
+from mmlang.visualize import accuracy_bars, confusion_matrix_figure, stamp_figure
 
 RESULTS_FILE = "results.json"
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
@@ -77,11 +78,12 @@ class StudyReport(L.Callback):
         examples = self._examples(trainer, pl_module)
         payload = {"metrics": self.metrics, "examples": examples, **self._context(trainer, pl_module)}
         write_json_atomic(self.output_dir / RESULTS_FILE, payload, default=str)
-        images = {f"confusion/{s}/{m}": confusion_matrix_figure(
+        stamp = Commits.of([payload]).stamp()
+        images = {f"confusion/{s}/{m}": stamp_figure(confusion_matrix_figure(
                       self.output_dir / "figures" / f"confusion_{s}_{m}.png", vals["confusion"], VOCABULARY,
-                      f"{s} ({m}): frame-wise confusion, row-normalised")
+                      f"{s} ({m}): frame-wise confusion, row-normalised"), stamp)
                   for s, modes in pl_module.results.items() for m, vals in modes.items()}
-        images["sentence_accuracy"] = self._summary_png()
+        images["sentence_accuracy"] = stamp_figure(self._summary_png(), stamp)
         print(self.table())
         for logger in trainer.loggers:
             if isinstance(logger, WandbLogger):

@@ -24,7 +24,7 @@ from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, seeds_of, visibility
-from mmlang.visualize import accuracy_heatmap
+from mmlang.visualize import accuracy_heatmap, stamp_figure
 
 #: The study's network: the baseline every architecture is tested against.
 BASELINE = "lstm"
@@ -177,7 +177,9 @@ class ArchitectureTable:
         (out / TABLE_FILE).write_text(self.markdown())
         (out / CSV_FILE).write_text(self.csv())
         (out / SUMMARY_FILE).write_text(self.summary_markdown())
-        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE)]
+        figures = [stamp_figure(figure, self.commits.stamp())
+                   for figure in (self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE))]
+        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, *figures]
 
 
 def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterable[str | Path] = ()) -> ArchitectureTable:

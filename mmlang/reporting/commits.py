@@ -1,7 +1,8 @@
-"""Which commits a table's runs were made with, from each results.json's ``provenance``:
-``commit`` (the git hash of the code that ran; null where it ran outside a git checkout) and
-``dirty`` (whether that checkout had uncommitted changes; null where unknown). Runs recorded
-before results.json had a provenance are counted as not recorded."""
+"""Which commits, machines and days a table's runs were made with, from each results.json's
+``provenance``: ``commit`` (the git hash of the code that ran; null where it ran outside a git
+checkout), ``dirty`` (whether that checkout had uncommitted changes; null where unknown),
+``machine`` and ``date``. Runs recorded before results.json had a provenance are counted as
+not recorded. Listed under the tables, and stamped under their figures (``Commits.stamp``)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
+
+from mmlang.provenance import commit_date, machine_label
 
 NOT_RECORDED = "not recorded"
 HEADING = "Commits the runs were made with (results.json provenance; dirty: with uncommitted changes):"
@@ -21,17 +24,22 @@ def _runs(n: int) -> str:
 @dataclass(frozen=True)
 class Commits:
     """Runs per commit (None: a provenance without a commit), how many of them were dirty or
-    of unknown state, and how many runs have no provenance at all."""
+    of unknown state, runs per machine, the days they were recorded, and how many runs have no
+    provenance at all."""
 
     runs: dict[str | None, int] = field(default_factory=dict)
     dirty: dict[str | None, int] = field(default_factory=dict)
     unknown: dict[str | None, int] = field(default_factory=dict)  # dirty: null
     not_recorded: int = 0
+    machines: dict[str, int] = field(default_factory=dict)  # machine_label -> runs
+    days: tuple[str, ...] = ()  # sorted YYYY-MM-DD
 
     @classmethod
     def of(cls, runs: Iterable[dict[str, Any]]) -> Commits:
-        """Count the commits of results.json payloads."""
-        commits, dirty, unknown, missing = Counter(), Counter(), Counter(), 0
+        """Count the commits, machines and days of results.json payloads (or of anything with
+        a ``provenance``). A run recorded without its day counts its commit's day: the run came
+        on or after it."""
+        commits, dirty, unknown, machines, days, missing = Counter(), Counter(), Counter(), Counter(), set(), 0
         for run in runs:
             provenance = run.get("provenance")
             if not isinstance(provenance, dict):
@@ -45,7 +53,12 @@ class Commits:
                 unknown[commit] += 1
             elif state:
                 dirty[commit] += 1
-        return cls(dict(commits), dict(dirty), dict(unknown), missing)
+            if isinstance(provenance.get("machine"), dict):
+                machines[machine_label(provenance["machine"])] += 1
+            day = provenance.get("date") or (commit_date(commit) if commit else None)
+            if day:
+                days.add(day)
+        return cls(dict(commits), dict(dirty), dict(unknown), missing, dict(machines), tuple(sorted(days)))
 
     def lines(self) -> list[str]:
         """One Markdown list item per commit (most runs first), then runs without a commit and
@@ -61,6 +74,36 @@ class Commits:
         if self.not_recorded:
             lines.append(f"- {NOT_RECORDED}: {_runs(self.not_recorded)}")
         return lines
+
+    def __add__(self, other: Commits) -> Commits:
+        """The runs of both."""
+        def summed(a: dict, b: dict) -> dict:
+            return dict(Counter(a) + Counter(b))
+        return Commits(summed(self.runs, other.runs), summed(self.dirty, other.dirty), summed(self.unknown, other.unknown),
+                       self.not_recorded + other.not_recorded, summed(self.machines, other.machines),
+                       tuple(sorted(set(self.days) | set(other.days))))
+
+    def stamp(self) -> str:
+        """One line for under a figure: the commits (short, most runs first), the machines and
+        the days; empty without runs."""
+        recorded = sum(self.runs.values())
+        total = recorded + self.not_recorded
+        if not total:
+            return ""
+        counted = total > 1
+        parts = [f"measured {_runs(total)}" if counted else "measured"]
+        if recorded:
+            commits = [(c[:7] if c else "no git checkout")
+                       + (f" ({self.runs[c]}" + (f", {self.dirty[c]} dirty" if self.dirty.get(c) else "") + ")"
+                          if counted else " (dirty)" if self.dirty.get(c) else "")
+                       for c in sorted(self.runs, key=lambda c: (-self.runs[c], c or ""))]
+            parts[0] += " at " + ", ".join(commits)
+            parts.append("; ".join(m + (f" ({n})" if counted else "")
+                                   for m, n in sorted(self.machines.items(), key=lambda kv: -kv[1])) or "machine not recorded")
+            parts.append(" to ".join(dict.fromkeys((self.days[0], self.days[-1]))) if self.days else "day not recorded")
+        if self.not_recorded:
+            parts.append(f"{self.not_recorded} without provenance" if recorded else "provenance not recorded")
+        return " · ".join(parts)
 
     def markdown(self) -> str:
         """The heading and the list, for under a table; empty without runs."""

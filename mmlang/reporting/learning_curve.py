@@ -10,13 +10,14 @@ condition, the joint input, the seed, ``data.train_first`` and places, nothing e
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import matplotlib.pyplot as plt
 
 from mmlang.data.conditions import condition_label
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, p_text, welch
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, MODE, result_files, seeds_of, uses_joints, visibility
@@ -43,6 +44,7 @@ class LearningCurve(TableAndFigure):
 
     points: dict[tuple[str, int], dict[str, Spread]]
     set_sizes: dict[str, int]  # episodes per evaluated set, as the runs report them
+    commits: Commits = field(default_factory=Commits)
 
     @property
     def conditions(self) -> list[str]:
@@ -123,4 +125,4 @@ def build_learning_curve(paths: Iterable[str | Path]) -> LearningCurve:
             point[label] = Spread.of([run["metrics"][name][MODE]["sentence_acc"] for _, run in members])
             set_sizes[name] = int(members[0][1]["metrics"][name][MODE]["n_sentences"])
         points[(condition, n)] = point
-    return LearningCurve(points, set_sizes)
+    return LearningCurve(points, set_sizes, Commits.of(run for members in groups.values() for _, run in members))

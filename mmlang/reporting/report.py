@@ -1,9 +1,13 @@
-"""What the one-table, one-figure reports share (tuning, learning curve, variance): writing them."""
+"""What the one-table, one-figure reports share (tuning, learning curve, variance, scales):
+writing them, the figure stamped with the commits, machines and days of its runs."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import ClassVar
+
+from mmlang.reporting.commits import Commits
+from mmlang.visualize import stamp_figure
 
 
 class TableAndFigure:
@@ -11,6 +15,7 @@ class TableAndFigure:
 
     table_file: ClassVar[str]
     figure_file: ClassVar[str]
+    commits: Commits  # what the runs were made with
 
     def markdown(self) -> str:
         raise NotImplementedError
@@ -19,8 +24,8 @@ class TableAndFigure:
         raise NotImplementedError
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Write the table and the figure into ``out_dir`` (made if missing); returns both paths."""
+        """Write the table and the stamped figure into ``out_dir`` (made if missing); returns both paths."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         (out / self.table_file).write_text(self.markdown())
-        return [out / self.table_file, self.plot(out / self.figure_file)]
+        return [out / self.table_file, stamp_figure(self.plot(out / self.figure_file), self.commits.stamp())]

@@ -16,6 +16,7 @@ from typing import ClassVar
 
 from mmlang.data.conditions import condition_label
 from mmlang.reporting import findings
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, cell_label, study_order, visibility
@@ -63,6 +64,10 @@ class ScaleComparison(TableAndFigure):
 
     smaller: StudyTable
     larger: StudyTable
+
+    @property
+    def commits(self) -> Commits:
+        return self.smaller.commits + self.larger.commits
 
     @property
     def keys(self) -> list[tuple[str, bool]]:

@@ -24,7 +24,7 @@ from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_la
 from mmlang.language import SLOTS
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
-from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
+from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars, stamp_figure
 
 #: The language mode the study reports (the network's own words fed back).
 MODE = "free_running"
@@ -209,13 +209,13 @@ class StudyTable:
                                 "generalization test set: sentence accuracy per held-out interaction (% mean ± std)")
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """The four tables and the two figures into ``out_dir``."""
+        """The four tables and the two figures (stamped with the runs' commits) into ``out_dir``."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         for name, text in zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex(), self.conditions_markdown())):
             (out / name).write_text(text)
-        self.plot_joints(out / FIGURE_FILES[0])
-        self.plot_interactions(out / FIGURE_FILES[1])
+        for figure in (self.plot_joints(out / FIGURE_FILES[0]), self.plot_interactions(out / FIGURE_FILES[1])):
+            stamp_figure(figure, self.commits.stamp())
         return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
 
 

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
 from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of, learning_rate
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import differing_keys, load_runs
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import MODE, result_files, uses_joints
@@ -38,6 +39,7 @@ class TuningTable(TableAndFigure):
 
     val: dict[tuple[str, float, str], float]
     val_episodes: tuple[int, ...]  # the validation sets' sizes seen
+    commits: Commits = field(default_factory=Commits)
 
     @property
     def architectures(self) -> list[str]:
@@ -106,6 +108,7 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
     val: dict[tuple[str, float, str], float] = {}
     seen: dict[tuple[str, float, str], Path] = {}
     sizes: set[int] = set()
+    tabulated: list[dict[str, Any]] = []
 
     def add(file: Path, run: dict[str, Any]) -> None:
         key = (architecture_of(run), learning_rate(run), run["config"]["data"]["condition"]["name"])
@@ -113,6 +116,7 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
             raise ValueError(f"{file} and {seen[key]} are both the trial {key}: pass each run once")
         seen[key] = file
         val[key] = run["metrics"]["val_final"][MODE]["sentence_acc"]
+        tabulated.append(run)
         sizes.add(int(run["metrics"]["val_final"][MODE]["n_sentences"]))
 
     for file, run in defaults_of.values():
@@ -129,4 +133,4 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
         if differ:
             raise ValueError(f"{file} differs from {default_file} in {differ[:5]}; a trial may differ only in {TRIAL_KEY}")
         add(file, run)
-    return TuningTable(val, tuple(sorted(sizes)))
+    return TuningTable(val, tuple(sorted(sizes)), Commits.of(tabulated))

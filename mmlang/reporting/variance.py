@@ -22,7 +22,7 @@ from __future__ import annotations
 import itertools
 import statistics
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import ClassVar
 
@@ -30,6 +30,7 @@ import matplotlib.pyplot as plt
 from scipy import stats
 
 from mmlang.data.conditions import test_draw_name
+from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import differing_keys, load_runs, p_text
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import MODE, result_files
@@ -48,6 +49,7 @@ class VarianceStudy(TableAndFigure):
 
     values: dict[tuple[str, int, int, int], float]
     set_sizes: dict[str, int]
+    commits: Commits = field(default_factory=Commits)
 
     def axis(self, position: int) -> list:
         return sorted({key[position] for key in self.values})
@@ -169,7 +171,7 @@ def build_variance_study(paths: Iterable[str | Path]) -> VarianceStudy:
                 metric = name if t == draws[0] else test_draw_name(name, t)
                 values[(name, d, k, t)] = run["metrics"][metric][MODE]["sentence_acc"]
             sizes[name] = int(run["metrics"][name][MODE]["n_sentences"])
-    study = VarianceStudy(values, sizes)
+    study = VarianceStudy(values, sizes, Commits.of(runs))
     missing = [(d, k) for d in study.axis(1) for k in study.axis(2) if (d, k) not in seen]
     if missing or min(len(study.axis(1)), len(study.axis(2))) < 2:
         raise ValueError(f"a variance study needs every data seed with every training seed, at least two of each "
