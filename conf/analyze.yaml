@@ -7,7 +7,7 @@
 #   python tools/analyze.py -m analysis.run=<run>,<run>,...
 # analysis.run: a finished run's folder (its results.json); its checkpoint, or the run retrained
 # into analysis.retrained_dir when the checkpoint is gone. Its analysis goes to
-# experiments/analysis/<scale>/<architecture>/<experiment>/seed_<k>/ (committed).
+# experiments/analysis/<grid>/<architecture>/<experiment>/[<variant>/]seed_<k>/ (committed; mmlang.analysis.runs.run_name).
 # The model is the one the checkpoint records (any architecture); the data, by default, the one
 # its run recorded (its results.json or .hydra/config.yaml).
 defaults:

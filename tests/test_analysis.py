@@ -16,6 +16,7 @@ from test_architectures import ARCHITECTURES, build, fabricated_batch
 from mmlang.analysis import PHASES, Recording, factorization, phase_masks
 from mmlang.analysis.pipeline import analyze, build_for_analysis
 from mmlang.analysis.probes import distractor_probes, probe_rows
+from mmlang.analysis.runs import run_name
 from mmlang.analysis.states import record
 from mmlang.analysis.summary import AnalysisSummary, RunAnalysis, summarize
 from mmlang.data.conditions import VAL
@@ -247,6 +248,29 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     assert rho == pytest.approx(1.0) and n == 4 and summary.correlation("object", "b") is None
     assert summary.correlation("action")[2] == 7 and "- a, object: rho = 1.00" in summary.markdown()
     assert summary.correlation("weakest", "a")[0] == pytest.approx(1.0)
+
+
+def test_no_two_finished_runs_share_an_analysis_folder() -> None:
+    """The grid's runs, a learning-curve point, a tuning trial, a grid published elsewhere (another
+    read-out) and a run outside any grid of the same condition and seed each get their own name."""
+    def results(grid: dict | None, arch: str | None = None) -> dict:
+        return {"config": {"experiment_name": "v1_c1_o9_notx_a4", "seed": 0, "grid": grid,
+                           **({"arch": {"name": arch}} if arch else {})}}
+
+    runs = {
+        "small/lstm/v1_c1_o9_notx_a4/seed_0": results({"run": "v1_c1_o9_notx_a4/seed_0", "results_dir": "/p/experiments/results/small"}),
+        "large/lstm/v1_c1_o9_notx_a4/seed_0": results({"run": "v1_c1_o9_notx_a4/seed_0", "results_dir": "experiments/results/large"}),
+        "large_pooled/lstm/v1_c1_o9_notx_a4/seed_0": results({"run": "v1_c1_o9_notx_a4/seed_0",
+                                                               "results_dir": "experiments/results/large_pooled"}),
+        "large_learning_curve/lstm/v1_c1_o9_notx_a4/train_480/seed_0": results(
+            {"run": "v1_c1_o9_notx_a4/train_480/seed_0", "results_dir": "/p/experiments/results/large_learning_curve"}),
+        "small/gru/v1_c1_o9_notx_a4/seed_0": results({"run": "gru/v1_c1_o9_notx_a4/seed_0",
+                                                       "results_dir": "/p/experiments/architectures/results/small"}, "gru"),
+        "small/gru/v1_c1_o9_notx_a4/lr_0.003/seed_0": results({"run": "gru/lr_0.003/v1_c1_o9_notx_a4/seed_0",
+                                                                "results_dir": "/p/experiments/architectures/tuning/small"}, "gru"),
+        "adhoc/lstm/v1_c1_o9_notx_a4/seed_0": results(None),
+    }
+    assert [str(run_name(r)) for r in runs.values()] == list(runs)
 
 
 @pytest.mark.parametrize("overrides, message", [

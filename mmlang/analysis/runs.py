@@ -32,10 +32,18 @@ def read_run(run: str | Path) -> dict[str, Any]:
 
 
 def run_name(results: dict[str, Any]) -> Path:
-    """``<scale>/<architecture>/<experiment>/seed_<k>``: a run's name in the retrained and analysis folders."""
+    """``<grid>/<architecture>/<experiment>/[<variant>/]seed_<k>``: a run's name in the retrained
+    and analysis folders. ``<grid>`` is the folder its grid publishes to (``grid.results_dir``:
+    ``small``, ``large``, ``large_learning_curve``...; ``adhoc`` outside a grid) and the variant
+    whatever else its ``grid.run`` names (``train_480``, ``lr_0.003``), so that no two runs share
+    a name."""
     config = results["config"]
-    scale = (config.get("grid") or {}).get("scale", "adhoc")
-    return Path(scale) / architecture_of(results) / config["experiment_name"] / f"seed_{config['seed']}"
+    architecture, experiment, seed = architecture_of(results), config["experiment_name"], f"seed_{config['seed']}"
+    grid = config.get("grid")
+    if not grid:
+        return Path("adhoc") / architecture / experiment / seed
+    variant = [part for part in Path(grid["run"]).parts if part not in (architecture, experiment, seed)]
+    return Path(Path(grid["results_dir"]).name, architecture, experiment, *variant, seed)
 
 
 def analysis_dir(run: str | None, otherwise: str) -> str:
