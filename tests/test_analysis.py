@@ -5,6 +5,7 @@ analyses tiny real runs, drawing attention only for a model that has some."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -248,6 +249,9 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     assert rho == pytest.approx(1.0) and n == 4 and summary.correlation("object", "b") is None
     assert summary.correlation("action")[2] == 7 and "- a, object: rho = 1.00" in summary.markdown()
     assert summary.correlation("weakest", "a")[0] == pytest.approx(1.0)
+    assert "| a V1 C1 O4-X A4 s0 |" in summary.markdown()  # one grid: no grid in the labels
+    both = AnalysisSummary([dataclasses.replace(run("a", 0), grid=g) for g in ("large", "large_pooled")])
+    assert "| a V1 C1 O4-X A4 s0 (large) |" in both.markdown() and "s0 (large_pooled) |" in both.markdown()
 
 
 def test_no_two_finished_runs_share_an_analysis_folder() -> None:

@@ -26,7 +26,7 @@ from typing import Any
 from scipy import stats
 
 from mmlang.analysis.probes import DISTRACTOR_FACTORS
-from mmlang.analysis.runs import read_run
+from mmlang.analysis.runs import read_run, run_name
 from mmlang.data.conditions import condition_label
 from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
@@ -55,15 +55,17 @@ class RunAnalysis:
     distractor: dict[str, float]  # V2: "<factor>" -> probe accuracy of the distractor's factor (best state)
     retrained: bool
     provenance: dict[str, Any] | None  # of the analysis (None: recorded without)
+    grid: str = ""  # the run's grid folder and variant (run_name without architecture, experiment, seed)
 
     def decodability(self, factor: str) -> float:
         """A factor's decodability, or with ``WEAKEST`` the lowest of the three (a sentence
         needs all three words)."""
         return min(self.decodable.values()) if factor == WEAKEST else self.decodable[factor]
 
-    @property
-    def label(self) -> str:
-        return f"{self.architecture} {condition_label(self.condition)} s{self.seed}"
+    def label(self, with_grid: bool = False) -> str:
+        """``<architecture> <condition> s<seed>``, with the grid folder (``large_pooled``) where
+        the summary holds runs of more than one."""
+        return f"{self.architecture} {condition_label(self.condition)} s{self.seed}" + (f" ({self.grid})" if with_grid else "")
 
 
 def read_analysis(path: str | Path) -> RunAnalysis:
@@ -92,7 +94,13 @@ def read_analysis(path: str | Path) -> RunAnalysis:
             distractor[factor] = max(found)
     return RunAnalysis(architecture_of(results), condition, int(results["config"]["seed"]), metrics["sentence_acc"],
                        {f: metrics[f"slot_acc/{f}"] for f in SLOTS}, decodable, state, factorization, distractor,
-                       analysis.get("retrained") is not None, analysis.get("provenance"))
+                       analysis.get("retrained") is not None, analysis.get("provenance"), _grid(results))
+
+
+def _grid(results: dict[str, Any]) -> str:
+    """The run's grid folder and variant: its ``run_name`` less architecture, experiment and seed."""
+    name = run_name(results).parts
+    return "/".join((name[0], *name[3:-1]))
 
 
 @dataclass(frozen=True)
@@ -117,11 +125,12 @@ class AnalysisSummary:
     def markdown(self) -> str:
         header = ["run", "generalization", *(f"{f}: said / decodable (fact.)" for f in SLOTS), "distractor colour / object"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        for r in sorted(self.runs, key=lambda r: (r.architecture != "lstm", r.architecture, r.condition, r.seed)):
+        with_grid = len({r.grid for r in self.runs}) > 1
+        for r in sorted(self.runs, key=lambda r: (r.architecture != "lstm", r.architecture, r.condition, r.seed, r.grid)):
             cells = [f"{100 * r.said[f]:.1f} / {100 * r.decodable[f]:.1f}"
                      + (f" ({r.factorization[f]:.2f})" if r.factorization[f] is not None else " (–)") for f in SLOTS]
             distractor = " / ".join(f"{100 * r.distractor[f]:.1f}" for f in DISTRACTOR_FACTORS) if r.distractor else "–"
-            lines.append(f"| {r.label}{' (retrained)' if r.retrained else ''} | {100 * r.generalization:.1f} | "
+            lines.append(f"| {r.label(with_grid)}{' (retrained)' if r.retrained else ''} | {100 * r.generalization:.1f} | "
                          + " | ".join(cells) + f" | {distractor} |")
         lines += ["", "Generalization set, free-running, %: said = the network's slot accuracy; decodable = a linear "
                       "probe of the state at the frame before the word (best state module); fact. = that state's "
