@@ -93,17 +93,21 @@ class Commits:
         counted = total > 1
         parts = [f"measured {_runs(total)}" if counted else "measured"]
         if recorded:
-            commits = [(c[:7] if c else "no git checkout")
-                       + (f" ({self.runs[c]}" + (f", {self.dirty[c]} dirty" if self.dirty.get(c) else "") + ")"
-                          if counted else " (dirty)" if self.dirty.get(c) else "")
-                       for c in sorted(self.runs, key=lambda c: (-self.runs[c], c or ""))]
-            parts[0] += " at " + ", ".join(commits)
+            commits = sorted(self.runs, key=lambda c: (-self.runs[c], c or ""))
+            parts[0] += " at " + ", ".join(self._short(c, counted) for c in commits)
             parts.append("; ".join(m + (f" ({n})" if counted else "")
                                    for m, n in sorted(self.machines.items(), key=lambda kv: -kv[1])) or "machine not recorded")
             parts.append(" to ".join(dict.fromkeys((self.days[0], self.days[-1]))) if self.days else "day not recorded")
         if self.not_recorded:
             parts.append(f"{self.not_recorded} without provenance" if recorded else "provenance not recorded")
         return " · ".join(parts)
+
+    def _short(self, commit: str | None, counted: bool) -> str:
+        """``0123456 (12, 1 dirty)`` with counts, ``0123456 (dirty)`` for one run."""
+        name, dirty = commit[:7] if commit else "no git checkout", self.dirty.get(commit, 0)
+        if counted:
+            return f"{name} ({self.runs[commit]}" + (f", {dirty} dirty" if dirty else "") + ")"
+        return name + (" (dirty)" if dirty else "")
 
     def markdown(self) -> str:
         """The heading and the list, for under a table; empty without runs."""
