@@ -1,6 +1,7 @@
 """The cluster paths, run for real on this machine: Lightning DDP with two CPU processes (gloo)
 through train.py and eval.py, and hydra-submitit-launcher's local launcher (the SLURM
-launcher's code path without SLURM) running a grid sweep."""
+launcher's code path without SLURM) running a grid sweep. Slow (about 3 minutes together on
+two cores): ``pytest -m slow tests/test_cluster.py``."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from pathlib import Path
 import pytest
 
 from helpers import ROOT
+
+pytestmark = pytest.mark.slow
 
 #: Odd split sizes, so that two processes cannot split them evenly: a padding sampler would
 #: count an episode twice.
