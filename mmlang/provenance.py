@@ -10,8 +10,9 @@ from __future__ import annotations
 import os
 import platform
 import subprocess
-from datetime import datetime, timezone
 from collections.abc import Iterable
+from datetime import datetime, timezone
+from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -37,9 +38,10 @@ def git_state(root: Path = PROJECT_ROOT) -> dict[str, Any]:
     return {"commit": commit, "dirty": bool(status.strip())}
 
 
+@lru_cache(maxsize=None)
 def commit_date(commit: str, root: Path = PROJECT_ROOT) -> str | None:
     """The day (UTC, ``YYYY-MM-DD``) ``commit`` was committed; None where git or the commit is
-    not there."""
+    not there. Cached: a table asks once per commit, not once per run."""
     try:
         return subprocess.run(["git", "-C", str(root), "show", "-s", "--format=%cd", "--date=format-local:%Y-%m-%d",
                                commit], capture_output=True, text=True, timeout=30, check=True,
