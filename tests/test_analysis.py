@@ -252,6 +252,8 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     assert "| a V1 C1 O4-X A4 s0 |" in summary.markdown()  # one grid: no grid in the labels
     both = AnalysisSummary([dataclasses.replace(run("a", 0), grid=g) for g in ("large", "large_pooled")])
     assert "| a V1 C1 O4-X A4 s0 (large) |" in both.markdown() and "s0 (large_pooled) |" in both.markdown()
+    twins = AnalysisSummary([run("a", 0), dataclasses.replace(run("a", 0), joints=False)]).markdown()
+    assert "| a V1 C1 O4-X A4 s0 |" in twins and "| a V1 C1 O4-X A4, no joints s0 |" in twins  # a no-joints twin is told apart
 
 
 def test_no_two_finished_runs_share_an_analysis_folder() -> None:

@@ -27,12 +27,11 @@ from scipy import stats
 
 from mmlang.analysis.probes import DISTRACTOR_FACTORS
 from mmlang.analysis.runs import read_run, run_name
-from mmlang.data.conditions import condition_label
 from mmlang.language import SLOTS
 from mmlang.reporting.architecture_table import architecture_of
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import p_text
-from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
+from mmlang.reporting.study_table import GENERALIZATION, MODE, cell_label, uses_joints, visibility
 from mmlang.visualize import SERIES_COLOURS, plt, save_figure, stamp_figure
 
 #: The correlation's fourth "factor": the least decodable of the three, per run.
@@ -56,6 +55,7 @@ class RunAnalysis:
     retrained: bool
     provenance: dict[str, Any] | None  # of the analysis (None: recorded without)
     grid: str = ""  # the run's grid folder and variant (run_name without architecture, experiment, seed)
+    joints: bool = True  # whether the network was given the joints (a no-joints twin shares its condition)
 
     def decodability(self, factor: str) -> float:
         """A factor's decodability, or with ``WEAKEST`` the lowest of the three (a sentence
@@ -63,9 +63,9 @@ class RunAnalysis:
         return min(self.decodable.values()) if factor == WEAKEST else self.decodable[factor]
 
     def label(self, with_grid: bool = False) -> str:
-        """``<architecture> <condition> s<seed>``, with the grid folder (``large_pooled``) where
-        the summary holds runs of more than one."""
-        return f"{self.architecture} {condition_label(self.condition)} s{self.seed}" + (f" ({self.grid})" if with_grid else "")
+        """``<architecture> <condition>[, no joints] s<seed>``, with the grid folder (``large_pooled``)
+        where the summary holds runs of more than one."""
+        return f"{self.architecture} {cell_label(self.condition, self.joints)} s{self.seed}" + (f" ({self.grid})" if with_grid else "")
 
 
 def read_analysis(path: str | Path) -> RunAnalysis:
@@ -94,7 +94,8 @@ def read_analysis(path: str | Path) -> RunAnalysis:
             distractor[factor] = max(found)
     return RunAnalysis(architecture_of(results), condition, int(results["config"]["seed"]), metrics["sentence_acc"],
                        {f: metrics[f"slot_acc/{f}"] for f in SLOTS}, decodable, state, factorization, distractor,
-                       analysis.get("retrained") is not None, analysis.get("provenance"), _grid(results))
+                       analysis.get("retrained") is not None, analysis.get("provenance"), _grid(results),
+                       uses_joints(results["config"]))
 
 
 def _grid(results: dict[str, Any]) -> str:
@@ -126,7 +127,7 @@ class AnalysisSummary:
         header = ["run", "generalization", *(f"{f}: said / decodable (fact.)" for f in SLOTS), "distractor colour / object"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         with_grid = len({r.grid for r in self.runs}) > 1
-        for r in sorted(self.runs, key=lambda r: (r.architecture != "lstm", r.architecture, r.condition, r.seed, r.grid)):
+        for r in sorted(self.runs, key=lambda r: (r.architecture != "lstm", r.architecture, r.condition, not r.joints, r.seed, r.grid)):
             cells = [f"{100 * r.said[f]:.1f} / {100 * r.decodable[f]:.1f}"
                      + (f" ({r.factorization[f]:.2f})" if r.factorization[f] is not None else " (–)") for f in SLOTS]
             distractor = " / ".join(f"{100 * r.distractor[f]:.1f}" for f in DISTRACTOR_FACTORS) if r.distractor else "–"
