@@ -1,0 +1,2 @@
+- analysis.run=experiments/results/large/v1_c1_o9_notx_a4/seed_2
+- analysis.sets=[train,val,test_constant_v1,test_generalization_v1]

@@ -1,0 +1,1 @@
+- analysis.run=experiments/results/small/v2_c6_o9_notx_a4/seed_0
