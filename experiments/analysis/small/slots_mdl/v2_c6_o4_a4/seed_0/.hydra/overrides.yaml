@@ -1,0 +1,1 @@
+- analysis.run=experiments/architectures/results/small/slots_mdl/v2_c6_o4_a4/seed_0
