@@ -1,0 +1,1 @@
+- analysis.run=experiments/results/small/v2_c1_o9_x_a2/seed_0

@@ -1,0 +1,1 @@
+- analysis.run=experiments/results/small/v2_c6_o9_notx_a2/seed_0
