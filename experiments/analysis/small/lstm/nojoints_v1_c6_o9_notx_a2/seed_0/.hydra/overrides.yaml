@@ -1,0 +1,1 @@
+- analysis.run=experiments/results/small/nojoints_v1_c6_o9_notx_a2/seed_0
