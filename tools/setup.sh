@@ -35,9 +35,9 @@ stamp=.venv/.mmlang-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   # torch with torchvision from PyPI is a CUDA build: the venv takes about 6.5 GB, and the
   # tests write about 2 GB more under the temp dir. Say so before pip fails halfway.
-  free_gb=$(df -P -k . | awk 'NR == 2 {print int($4 / 1048576)}')
+  read -r free_gb mount < <(df -P -k . | awk 'NR == 2 {print int($4 / 1048576), $6}')
   if [ "$free_gb" -lt 9 ]; then
-    echo "[setup] only ${free_gb} GB free on $(df -P . | awk 'NR == 2 {print $6}'): .venv and the tests need about 9 GB" >&2
+    echo "[setup] only ${free_gb} GB free on ${mount}: .venv and the tests need about 9 GB" >&2
     exit 1
   fi
   echo "[setup] installing mmlang and its dependencies into .venv"
