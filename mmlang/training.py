@@ -20,7 +20,7 @@ from hydra.utils import get_class, instantiate
 from omegaconf import DictConfig, OmegaConf
 import torch
 
-from mmlang.callbacks import ConfigInCheckpoint, RandomStateResume, StudyReport
+from mmlang.callbacks import ConfigInCheckpoint, EpochEndSchedule, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.files import PROJECT_ROOT
 from mmlang.keys import TARGET_KEYS
@@ -44,7 +44,7 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]
                             features=model.cached_features())
     config = resolved_config(cfg)
     callbacks = [_callback(c, config) for c in (cfg.get("callbacks") or {}).values() if c is not None]
-    callbacks += [RandomStateResume(), ConfigInCheckpoint(config["model"])]
+    callbacks += [RandomStateResume(), EpochEndSchedule(), ConfigInCheckpoint(config["model"])]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
     trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
     return datamodule, model, trainer

@@ -138,10 +138,12 @@ def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_
 
 
 def test_a_run_killed_mid_epoch_resumes_to_the_same_results(tmp_path: Path, data_dir: Path) -> None:
-    """kill -9 in the middle of epoch 2, the same command again in the same run dir: it says it
-    resumes, continues from last.ckpt (epoch 1's state), and ends with the weights and metrics of
-    a run that was never interrupted (the checkpoint carries the random states)."""
-    args = ["experiment=tiny", "trainer.max_epochs=4", "data.batch_size=4", f"paths.data_dir={data_dir}"]
+    """kill -9 in the middle of epoch 4, after the plateau scheduler has cut the learning rate
+    (patience 1), the same command again in the same run dir: it says it resumes, continues from
+    last.ckpt (epoch 3's state), and ends with the weights, optimizer, scheduler and random
+    states of a run that was never interrupted, and its metrics."""
+    args = ["experiment=tiny", "trainer.max_epochs=6", "data.batch_size=4", "model.scheduler.patience=1",
+            f"paths.data_dir={data_dir}"]
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
 
     def train(run_dir: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -150,18 +152,41 @@ def test_a_run_killed_mid_epoch_resumes_to_the_same_results(tmp_path: Path, data
 
     whole, cut = tmp_path / "whole", tmp_path / "cut"
     assert train(whole).returncode == 0
-    killed = train(cut, "+callbacks.kill._target_=helpers.KillAtBatch", "+callbacks.kill.epoch=2", "+callbacks.kill.batch=2")
+    killed = train(cut, "+callbacks.kill._target_=helpers.KillAtBatch", "+callbacks.kill.epoch=4", "+callbacks.kill.batch=2")
     assert killed.returncode == -signal.SIGKILL and not (cut / "results.json").exists()
-    assert torch.load(cut / "checkpoints" / "last.ckpt", weights_only=False)["epoch"] == 1  # the last finished epoch
+    assert torch.load(cut / "checkpoints" / "last.ckpt", weights_only=False)["epoch"] == 3  # the last finished epoch
     resumed = train(cut)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert "resuming from" in (cut / "train.log").read_text()
-    weights = [torch.load(d / "checkpoints" / "last.ckpt", weights_only=False)["state_dict"] for d in (whole, cut)]
-    assert weights[0].keys() == weights[1].keys()
-    assert all(torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
+    states = [torch.load(d / "checkpoints" / "last.ckpt", weights_only=False) for d in (whole, cut)]
+    scheduler = states[0]["lr_schedulers"][0]
+    assert scheduler["last_epoch"] == 6 and scheduler["_last_lr"][0] < 1e-3  # the schedule did cut the rate
+    for key in ("state_dict", "optimizer_states", "lr_schedulers", "epoch", "global_step"):
+        _assert_same(states[0][key], states[1][key], key)
+    # Lightning's own counters of scheduler steps differ (the resumed run's step of epoch 3 was
+    # taken into the checkpoint), its epoch counters do not
+    _assert_same(*(s["loops"]["fit_loop"]["epoch_progress"] for s in states), "epoch progress")
+    _assert_same(*(s["callbacks"]["RandomStateResume"] for s in states), "random states")
     results = [json.loads((d / "results.json").read_text()) for d in (whole, cut)]
     assert results[1]["metrics"] == results[0]["metrics"]
-    assert results[1]["resumed_from"]["epoch"] == 1 and results[0]["resumed_from"] is None
+    assert results[1]["resumed_from"]["epoch"] == 3 and results[0]["resumed_from"] is None
+
+
+def _assert_same(a: object, b: object, where: str) -> None:
+    """``a`` and ``b`` (nested dicts, lists, tensors, numbers) bitwise equal, naming the first
+    place where they are not."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), f"{where}: keys differ"
+        for key in a:
+            _assert_same(a[key], b[key], f"{where}.{key}")
+    elif isinstance(a, (list, tuple)):
+        assert isinstance(b, (list, tuple)) and len(a) == len(b), f"{where}: lengths differ"
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor) and torch.equal(a, b), f"{where} differs"
+    else:
+        assert a == b, f"{where}: {a!r} != {b!r}"
 
 
 def test_last_checkpoint_is_the_last_epoch_whatever_the_metric_did(tmp_path: Path, data_dir: Path) -> None:

@@ -1,7 +1,7 @@
-"""Lightning callbacks of the study: the final report over every evaluated set, and the random
-states a checkpoint needs for an exact resume."""
+"""Lightning callbacks of the study: the final report over every evaluated set, and what a
+checkpoint needs for an exact resume (random states, the schedule after its epoch's step)."""
 
 from mmlang.callbacks.report import StudyReport
-from mmlang.callbacks.resume import ConfigInCheckpoint, RandomStateResume
+from mmlang.callbacks.resume import ConfigInCheckpoint, EpochEndSchedule, RandomStateResume
 
-__all__ = ["ConfigInCheckpoint", "RandomStateResume", "StudyReport"]
+__all__ = ["ConfigInCheckpoint", "EpochEndSchedule", "RandomStateResume", "StudyReport"]

@@ -1,5 +1,6 @@
 """What a checkpoint must carry besides the weights so that a resumed run ends with the same
-numbers as one that was never interrupted: the random number generators' states.
+numbers as one that was never interrupted: the random number generators' states, and the
+learning-rate schedule as it stands once its epoch is over.
 
 Lightning restores weights, optimizer, scheduler, loop counters and callback states, but not
 the generators that shuffle the training episodes (``RandomSampler`` draws from torch's global
@@ -12,12 +13,15 @@ random state), so both shuffle and drop out alike from there on.
 
 from __future__ import annotations
 
+import copy
 import random
+from types import SimpleNamespace
 from typing import Any
 
 import lightning as L
 import numpy as np
 import torch
+from lightning.pytorch.trainer.states import TrainerFn
 
 
 class RandomStateResume(L.Callback):
@@ -37,6 +41,51 @@ class RandomStateResume(L.Callback):
         saved = state_dict["numpy"]
         np.random.set_state(("MT19937", saved["keys"].numpy().astype(np.uint32), saved["position"],
                              saved["has_gauss"], saved["gauss"]))
+
+
+class EpochEndSchedule(L.Callback):
+    """Writes every ``ReduceLROnPlateau`` into a checkpoint as it stands after its step for the
+    checkpoint's epoch. Lightning saves checkpoints in the epoch's validation and steps plateau
+    schedulers only after that, at the very end of the epoch; a resumed run does not take that
+    step again, so it would trail an uninterrupted one by one step of its schedule (its learning
+    rate cut an epoch late, or never). The step is taken here on a copy, with the monitored value
+    the real step will read, and the copy's state (and its learning rates in the optimizer's
+    state) goes into the checkpoint; the running scheduler is left alone. Added by
+    ``mmlang.training.build``."""
+
+    def on_save_checkpoint(self, trainer: L.Trainer, pl_module: L.LightningModule, checkpoint: dict[str, Any]) -> None:
+        if "lr_schedulers" not in checkpoint or not self._step_pending(trainer):  # weights-only, or no step due
+            return
+        for index, config in enumerate(trainer.lr_scheduler_configs):
+            value = trainer.callback_metrics.get(config.monitor) if config.monitor else None
+            if (not config.reduce_on_plateau or config.interval != "epoch" or value is None
+                    or (trainer.current_epoch + 1) % config.frequency != 0):
+                continue
+            stepped, groups = _stepped_copy(config.scheduler, float(value))
+            checkpoint["lr_schedulers"][index] = stepped.state_dict()
+            saved_groups = checkpoint["optimizer_states"][trainer.optimizers.index(config.scheduler.optimizer)]["param_groups"]
+            for saved, group in zip(saved_groups, groups):
+                saved["lr"] = group["lr"]
+
+    @staticmethod
+    def _step_pending(trainer: L.Trainer) -> bool:
+        """Whether this save falls between the end of an epoch's last batch and the plateau step
+        that Lightning takes when it completes the epoch (its fit loop's ``on_advance_end``)."""
+        loop = trainer.fit_loop
+        progress = loop.epoch_progress.current
+        return (trainer.state.fn == TrainerFn.FITTING and not loop.restarting and loop.epoch_loop.batch_progress.is_last_batch
+                and progress.started > progress.completed)
+
+
+def _stepped_copy(scheduler: Any, value: float) -> tuple[Any, list[dict[str, Any]]]:
+    """A copy of ``scheduler`` stepped on ``value``, and the copy's parameter groups (their
+    learning rates after the step); ``scheduler`` and its optimizer are not touched."""
+    groups = [{k: v for k, v in group.items() if k != "params"} for group in scheduler.optimizer.param_groups]
+    stepped = copy.copy(scheduler)
+    stepped.__dict__ = copy.deepcopy({k: v for k, v in scheduler.__dict__.items() if k != "optimizer"})
+    stepped.optimizer = SimpleNamespace(param_groups=groups)
+    stepped.step(value)
+    return stepped, groups
 
 
 class ConfigInCheckpoint(L.Callback):
