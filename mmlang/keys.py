@@ -25,8 +25,12 @@ DISTRACTOR = "distractor"
 LENGTH = "length"
 #: How many recording attempts the episode took (failed ones are discarded).
 ATTEMPTS = "attempts"
-#: CRC32 of the episode's stored bytes, checked on load.
+#: CRC32 of everything the episode stores but its pixels (joints, words, mask, interaction,
+#: distractor, length, attempts), checked on every load, also once the pixels are dropped.
 CHECKSUM = "checksum"
+#: CRC32 of the episode's frames, checked on load while the split has its pixels, and against
+#: the frames rendered again when they are restored.
+PIXELS_CHECKSUM = "pixels_checksum"
 #: The episode's slot is completely written (datasets and feature caches are resumable).
 DONE = "done"
 
@@ -49,9 +53,11 @@ SLOT_MASK = "slot_mask"
 
 #: Every array a dataset split holds (a feature cache adds its own beside them).
 SPLIT_KEYS: frozenset[str] = frozenset({PIXELS, JOINTS, WORD, MASK, INTERACTION, DISTRACTOR, LENGTH, ATTEMPTS,
-                                        CHECKSUM, DONE})
+                                        CHECKSUM, PIXELS_CHECKSUM, DONE})
 #: Split arrays with one value per episode; all others have a time axis.
-EPISODE_KEYS: frozenset[str] = frozenset({INTERACTION, DISTRACTOR, LENGTH, ATTEMPTS, CHECKSUM, DONE})
+EPISODE_KEYS: frozenset[str] = frozenset({INTERACTION, DISTRACTOR, LENGTH, ATTEMPTS, CHECKSUM, PIXELS_CHECKSUM, DONE})
+#: The arrays ``CHECKSUM`` covers, in the order it reads them.
+RECORD_KEYS: tuple[str, ...] = (JOINTS, WORD, MASK, INTERACTION, DISTRACTOR, LENGTH, ATTEMPTS)
 #: What the model learns from and is scored on, besides its encoders' inputs.
 TARGET_KEYS: tuple[str, ...] = (WORD, MASK, INTERACTION)
 #: What every batch carries, whatever the model's encoders read.

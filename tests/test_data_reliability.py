@@ -39,6 +39,7 @@ from mmlang.data.storage import (
     world_from_config,
 )
 from mmlang.files import BrokenFileError
+from mmlang.keys import SPLIT_KEYS
 from test_datasets import TINY_WORLD, _same, condition  # noqa: F401  (condition: the fixture)
 
 #: A file-size limit below the reference split's pixels (207 kB) and a 512-wide feature cache (123 kB).
@@ -140,7 +141,7 @@ def test_allocated_arrays_own_their_disk_blocks(reference: tuple[SplitSpec, Path
     compute_features(spec.directory(root), extractor, progress=False)
     folders = (spec.directory(root) / DATA_DIR, cache_directory(spec.directory(root), extractor) / DATA_DIR)
     files = [f for folder in folders for f in folder.glob("*.memmap")]
-    assert len(files) == 13  # the split's 10 arrays and the cache's 3
+    assert len(files) == len(SPLIT_KEYS) + 3  # the split's arrays and the cache's 3
     assert not [f.name for f in files if f.stat().st_blocks * 512 < f.stat().st_size]
 
 
@@ -331,8 +332,18 @@ def test_pixels_rendered_differently_are_refused(own_split) -> None:
     spec, root, _ = own_split
     compute_features(spec.directory(root), MeanColour(feature_size=8), progress=False)
     drop_pixels(spec, root, "RESTORE")
-    open_split(spec.directory(root))["checksum"][1] += 1
+    open_split(spec.directory(root))["pixels_checksum"][1] += 1
     with pytest.raises(DatasetError, match=r"differ from the generated ones in 1 of 3 episodes \(first: \[1\]\)"):
         restore_pixels(spec, root, progress=False)
     assert pixels_dropped(spec.directory(root)) and "pixels" not in load_split(spec, root).keys()
 
+
+
+def test_labels_stay_checked_once_the_pixels_are_dropped(own_split) -> None:
+    spec, root, _ = own_split
+    path = spec.directory(root)
+    compute_features(path, MeanColour(feature_size=8), progress=False)
+    drop_pixels(spec, root, "RESTORE")
+    open_split(path)["interaction"][2, 0] ^= 1
+    with pytest.raises(DatasetError, match=r"episode 2 of .* is corrupted: its .*interaction"):
+        load_split(spec, root)

@@ -115,6 +115,36 @@ def test_corrupted_or_mismatching_data_is_refused(reference, tmp_path: Path) -> 
         load_split(spec, copy)
 
 
+@pytest.mark.parametrize("array", ["joints", "word", "mask", "interaction", "distractor", "length", "attempts"])
+def test_a_flipped_bit_in_any_array_is_refused_naming_the_file(reference, tmp_path: Path, array: str) -> None:
+    """Labels and lengths are under the checksum as much as pixels: one flipped bit of episode
+    0's entry is refused on load (before any word id is read), naming the arrays' folder."""
+    spec, root = reference
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(root, copy)
+    file = spec.directory(copy) / DATA_DIR / f"{array}.memmap"
+    raw = bytearray(file.read_bytes())
+    raw[0] ^= 0x01
+    file.write_bytes(bytes(raw))
+    with pytest.raises(DatasetError, match=rf"episode 0 of .* is corrupted: its .*{array}.*checksum mismatch in "
+                                           rf".*{DATA_DIR}\); delete .* and rerun generation"):
+        load_split(spec, copy)
+
+
+def test_a_dataset_of_an_older_format_is_told_to_regenerate(reference, tmp_path: Path) -> None:
+    spec, root = reference
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(root, copy)
+    spec_file = spec.directory(copy) / SPEC_FILE
+    spec_file.write_text(json.dumps({**json.loads(spec_file.read_text()), "format": 5}))
+    with pytest.raises(DatasetError, match="data format 5, written by an older mmlang.* rerun generation"):
+        load_split(spec, copy)
+
+
 def test_a_leaking_dataset_is_refused_on_load(reference, condition: Condition, tmp_path: Path) -> None:
     spec, root = reference
     import shutil
@@ -252,3 +282,16 @@ def test_further_draws_of_the_test_sets_are_served_beside_them(condition: Condit
     assert len(loaders) == 2 and not torch.equal(first["joints"], again["joints"])  # other episodes
     with pytest.raises(ValueError, match=r"more_test_seeds=\[0\] must be distinct draws other than the test sets' own"):
         StudyDataModule(condition, **{**settings, "more_test_seeds": [0]})
+
+
+def test_generating_beside_an_older_format_copy_says_it_can_go(reference, tmp_path: Path,
+                                                                caplog: pytest.LogCaptureFixture) -> None:
+    spec, root = reference
+    import shutil
+
+    older = spec.directory(tmp_path).with_name(f"{spec.split}-0ldf0rmat000")
+    shutil.copytree(spec.directory(root), older)
+    (older / SPEC_FILE).write_text(json.dumps({**spec.identity(), "format": 5}))
+    with caplog.at_level("WARNING"):
+        generation.generate(spec, tmp_path, workers=1, progress=False)
+    assert f"{older} holds this split in an older data format" in caplog.text and f"delete {older}" in caplog.text

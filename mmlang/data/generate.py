@@ -35,14 +35,15 @@ from mmlang.data.storage import (
     SplitSpec,
     allocate,
     check_space,
-    episode_checksum,
     load_split,
     make_once,
     open_split,
     space_errors_explained,
+    stamp_checksums,
+    superseded,
 )
 from mmlang.files import write_json_atomic
-from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
+from mmlang.keys import ATTEMPTS, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import distractor_ids
 from mmlang.sim.vulkan import renderer
 from mmlang.sim.world import WorldConfig
@@ -108,7 +109,7 @@ def _render(task: _Task) -> tuple[int, int, int]:
     td[DISTRACTOR][i] = torch.tensor(distractor_ids(episode.distractor))
     td[LENGTH][i] = n
     td[ATTEMPTS][i] = rec.attempts
-    td[CHECKSUM][i] = episode_checksum(td, i)
+    stamp_checksums(td, i)
     td[DONE][i] = True  # last: a slot counts only once all of it is on disk
     return i, n, rec.attempts
 
@@ -144,6 +145,9 @@ def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: A
                            f"renders with {renderer().describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
                            "or leave SplitSpec.renderer at its default")
     if not (path / SPEC_FILE).exists():
+        for old in superseded(spec, path):
+            log.warning("%s holds this split in an older data format, which this mmlang does not read (its labels are "
+                        "not under the checksum); it is made anew in %s: delete %s to free its disk", old, path, old)
         check_space(spec.bytes_estimate(), path, f"split {spec.split} ({spec.n_episodes} episodes)",
                     "free space, lower data.episodes or the image size")
         allocate(spec, path)

@@ -39,7 +39,7 @@ from mmlang.data.storage import (
     swap_in_next_arrays,
 )
 from mmlang.files import human_bytes, write_json_atomic
-from mmlang.keys import CHECKSUM, PIXELS
+from mmlang.keys import CHECKSUM, PIXELS, PIXELS_CHECKSUM
 
 log = logging.getLogger(__name__)
 
@@ -115,8 +115,9 @@ def restore_pixels(spec: SplitSpec, root: str | Path, workers: int = 1, progress
             _swap(path, path / NEXT_DATA_DIR)
         if not _pixels_file(path / DATA_DIR).exists():
             generate(spec, root / RESTORING_DIR, workers=workers, progress=progress)
-            recorded, again = open_split(path)[CHECKSUM], open_split(rendered)[CHECKSUM]
-            differ = torch.nonzero(recorded != again).flatten().tolist()
+            recorded, again = open_split(path), open_split(rendered)
+            differ = torch.nonzero((recorded[CHECKSUM] != again[CHECKSUM])
+                                   | (recorded[PIXELS_CHECKSUM] != again[PIXELS_CHECKSUM])).flatten().tolist()
             if differ:
                 raise DatasetError(
                     f"the pixels rendered again for {path} differ from the generated ones in {len(differ)} of "

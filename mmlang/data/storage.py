@@ -33,13 +33,28 @@ from tensordict import TensorDict
 
 from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, plan_split
 from mmlang.files import SPACE_ERRORS, DiskFullError, human_bytes, read_json, write_atomic
-from mmlang.keys import ATTEMPTS, CHECKSUM, DISTRACTOR, DONE, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, SPLIT_KEYS, WORD
+from mmlang.keys import (
+    ATTEMPTS,
+    CHECKSUM,
+    DISTRACTOR,
+    DONE,
+    INTERACTION,
+    JOINTS,
+    LENGTH,
+    MASK,
+    PIXELS,
+    PIXELS_CHECKSUM,
+    RECORD_KEYS,
+    SPLIT_KEYS,
+    WORD,
+)
 from mmlang.sim.arm import N_ARM_JOINTS
 from mmlang.sim.vulkan import renderer
 from mmlang.sim.world import CameraConfig, WorldConfig
 
-#: Bump when the simulator or the layout changes what a spec's bytes are.
-DATA_FORMAT = 5
+#: Bump when the simulator or the layout changes what a spec's bytes are (6: every array under
+#: a checksum, the pixels under their own).
+DATA_FORMAT = 6
 SPEC_FILE = "spec.json"
 META_FILE = "metadata.json"
 DATA_DIR = "episodes"
@@ -128,6 +143,22 @@ def rendered_by(spec: SplitSpec, wanted: str, root: str | Path) -> SplitSpec:
     return dataclasses.replace(spec, renderer=matching[0])
 
 
+def superseded(spec: SplitSpec, path: Path) -> list[Path]:
+    """Folders beside ``path`` (``spec``'s) holding its content in an older data format: never
+    read (their digests differ), so a user is told they can go."""
+    group = Path(path).parent
+    wanted = json.loads(json.dumps({k: v for k, v in spec.identity().items() if k != "format"}))
+    older = []
+    for spec_file in sorted(group.glob(f"{spec.split}-*/{SPEC_FILE}")):
+        try:
+            identity = json.loads(spec_file.read_text())
+        except (OSError, ValueError):
+            continue
+        if identity.get("format", DATA_FORMAT) < DATA_FORMAT and {k: v for k, v in identity.items() if k != "format"} == wanted:
+            older.append(spec_file.parent)
+    return older
+
+
 def world_from_config(width: int, height: int, **camera: Any) -> WorldConfig:
     """The default world with the camera resolution (and any camera fields) overridden."""
     return WorldConfig(camera=CameraConfig(width=width, height=height, **camera))
@@ -146,6 +177,7 @@ def allocate(spec: SplitSpec, path: Path) -> TensorDict:
         LENGTH: torch.zeros(n, dtype=torch.int64),
         ATTEMPTS: torch.zeros(n, dtype=torch.int64),
         CHECKSUM: torch.zeros(n, dtype=torch.int64),
+        PIXELS_CHECKSUM: torch.zeros(n, dtype=torch.int64),
         DONE: torch.zeros(n, dtype=torch.bool),
     }, batch_size=[n])
     return allocate_arrays(empty, path / DATA_DIR)
@@ -238,12 +270,36 @@ def make_once(path: Path, finished: Callable[[], bool], make: Callable[[], None]
         lock.release()
 
 
-def episode_checksum(td: TensorDict, index: int) -> int:
-    """CRC32 of one episode's frames, joints and words: detects bytes changed on disk."""
+def episode_checksum(td: TensorDict, index: int, keys: Iterable[str] = RECORD_KEYS) -> int:
+    """CRC32 of episode ``index``'s arrays ``keys`` (by default all but its pixels, whose
+    checksum is ``pixels_checksum``): detects bytes changed on disk."""
     crc = 0
-    for key in (PIXELS, JOINTS, WORD):
+    for key in keys:
         crc = zlib.crc32(np.ascontiguousarray(td[key][index].numpy()).tobytes(), crc)
     return crc
+
+
+def pixels_checksum(td: TensorDict, index: int) -> int:
+    """CRC32 of episode ``index``'s frames."""
+    return episode_checksum(td, index, (PIXELS,))
+
+
+def stamp_checksums(td: TensorDict, index: int) -> None:
+    """Record both checksums of episode ``index``, whose arrays are all written."""
+    td[CHECKSUM][index] = episode_checksum(td, index)
+    td[PIXELS_CHECKSUM][index] = pixels_checksum(td, index)
+
+
+def verify_checksums(td: TensorDict, path: Path, fix: str, pixels: bool = True) -> None:
+    """Refuse the split at ``path`` if any episode's arrays (and, with ``pixels``, its frames)
+    are not the bytes recorded when it was made, naming the episode, the arrays and ``fix``."""
+    for i in range(td.shape[0]):
+        if episode_checksum(td, i) != int(td[CHECKSUM][i]):
+            raise DatasetError(f"episode {i} of {path} is corrupted: its {', '.join(RECORD_KEYS)} arrays are not the "
+                               f"bytes recorded when it was generated (checksum mismatch in {path / DATA_DIR}); {fix}")
+        if pixels and pixels_checksum(td, i) != int(td[PIXELS_CHECKSUM][i]):
+            raise DatasetError(f"episode {i} of {path} is corrupted: its pixels are not the frames recorded when it "
+                               f"was generated (checksum mismatch in {path / DATA_DIR / (PIXELS + '.memmap')}); {fix}")
 
 
 def open_arrays(folder: Path, keys: Iterable[str], what: str, fix: str) -> TensorDict:
@@ -302,7 +358,11 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
     regenerate = f"delete {path} and rerun generation (python tools/generate.py or train.py)"
     if not (path / SPEC_FILE).exists():
         raise DatasetError(f"no dataset at {path}; generate it first (python tools/generate.py)")
-    if read_json(path / SPEC_FILE, regenerate) != json.loads(json.dumps(spec.identity())):
+    stored = read_json(path / SPEC_FILE, regenerate)
+    if stored != json.loads(json.dumps(spec.identity())):
+        if isinstance(stored, dict) and stored.get("format") != DATA_FORMAT:
+            raise DatasetError(f"dataset at {path} has data format {stored.get('format')}, written by an older mmlang; "
+                               f"this one reads format {DATA_FORMAT} (every array under a checksum): {regenerate}")
         raise DatasetError(f"dataset at {path} was made from a different spec; {regenerate}")
     if not (path / META_FILE).exists():
         raise DatasetError(f"dataset at {path} is incomplete (generation was interrupted); rerun the same "
@@ -311,10 +371,8 @@ def load_split(spec: SplitSpec, root: str | Path, verify: bool = True) -> Tensor
     td = open_split(path)
     if td.batch_size != torch.Size([spec.n_episodes]) or not bool(td[DONE].all()):
         raise DatasetError(f"dataset at {path} has missing episodes; {regenerate}")
-    if verify and not pixels_dropped(path):  # the checksums cover the pixels: checked again on restoring them
-        for i in range(spec.n_episodes):
-            if episode_checksum(td, i) != int(td[CHECKSUM][i]):
-                raise DatasetError(f"episode {i} of {path} is corrupted (checksum mismatch); {regenerate}")
+    if verify:  # dropped pixels are checked against their checksums when they are rendered back
+        verify_checksums(td, path, regenerate, pixels=not pixels_dropped(path))
     if spec.split not in TEST_SPLITS:
         assert_no_held_out(spec.condition, td[INTERACTION].tolist())
     return td
