@@ -12,6 +12,7 @@ from __future__ import annotations
 import hydra
 from omegaconf import DictConfig
 
+from mmlang.entry import run_entry_point
 from mmlang.training import run
 
 
@@ -21,4 +22,4 @@ def main(cfg: DictConfig) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -1,8 +1,8 @@
 """Files that a crash cannot tear, readers that name a broken file, and paths anchored at the
 project root.
 
-Every file mmlang writes for a reader that comes later (results.json, dataset metadata and
-cards, feature-cache indexes) is written to a temporary file beside it and renamed over it, so a
+Every file mmlang writes for a reader that comes later (results.json, analysis.json,
+checkpoints, dataset metadata and cards, feature-cache indexes) is written to a temporary file beside it and renamed over it, so a
 kill mid-write leaves the old file or the new one, never half of one. A reader that meets a
 file it cannot parse raises ``BrokenFileError`` naming the file and what to do about it.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -34,23 +35,38 @@ class DiskFullError(OSError):
     """A write failed for lack of space: says where, and how much was needed when known."""
 
 
-def write_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename: the
-    file is either the old one or the whole new one, whatever happens mid-write."""
+def _file_mode() -> int:
+    """The mode a plain ``open`` gives new files under this process's umask (``mkstemp``'s
+    files are 0600, which would keep results from the other users of a machine)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+_FILE_MODE = _file_mode()
+
+
+def write_atomic(path: str | Path, content: str | bytes) -> Path:
+    """Write ``content`` (text or bytes) to ``path``
+    through a temporary file in the same folder, on the same filesystem, and a rename: the file
+    is either the old one or the whole new one, whatever happens mid-write. A disk that fills
+    up raises ``DiskFullError`` naming the file, and leaves no partial file behind."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        with os.fdopen(fd, "wb") as f:
+            f.write(content.encode() if isinstance(content, str) else content)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, _FILE_MODE)
         os.replace(tmp, path)
     except OSError as error:
         Path(tmp).unlink(missing_ok=True)
         if error.errno in SPACE_ERRORS:
-            raise DiskFullError(error.errno, f"no space left to write {path} ({human_bytes(len(text.encode()))}, "
-                                f"{os.strerror(error.errno)}); free space on that disk and rerun (finished work is kept)") from error
+            free = human_bytes(shutil.disk_usage(path.parent).free)
+            raise DiskFullError(error.errno, f"no space left to write {path} ({os.strerror(error.errno)}, {free} free "
+                                "there); free space on that disk and rerun (finished work is kept)") from error
         raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -8,21 +8,28 @@ checkpoint carries the random states, so the results equal an uninterrupted run'
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import math
+import os
 import re
-from collections.abc import Mapping, Sequence
+import socket
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import lightning as L
+from filelock import FileLock, Timeout
 from hydra.errors import InstantiationException
 from hydra.utils import get_class, instantiate
+from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
 import torch
 
-from mmlang.callbacks import ConfigInCheckpoint, EpochEndSchedule, RandomStateResume, StudyReport
+from mmlang.callbacks import AtomicCheckpointIO, ConfigInCheckpoint, EpochEndSchedule, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
-from mmlang.files import PROJECT_ROOT
+from mmlang.data.storage import check_space, existing_ancestor
+from mmlang.files import PROJECT_ROOT, human_bytes, write_atomic
 from mmlang.keys import TARGET_KEYS
 from mmlang.models import LanguageLearner
 from mmlang.reporting.repeats import config_differences
@@ -39,6 +46,7 @@ class ConfigError(ValueError):
 def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]:
     """Instantiate data, model and trainer; fails fast with a message that names the fix."""
     _check_epochs(cfg)
+    _check_learning_rate(cfg)
     model = build_model(cfg)
     datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
                             features=model.cached_features())
@@ -46,7 +54,7 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]
     callbacks = [_callback(c, config) for c in (cfg.get("callbacks") or {}).values() if c is not None]
     callbacks += [RandomStateResume(), EpochEndSchedule(), ConfigInCheckpoint(config["model"])]
     loggers = [instantiate(c) for c in (cfg.get("logger") or {}).values() if c is not None]
-    trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False)
+    trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()])
     return datamodule, model, trainer
 
 
@@ -97,6 +105,62 @@ def _check_epochs(cfg: DictConfig) -> None:
     if cfg.train and not fast and max_epochs is not None and (max_epochs == 0 or max_epochs < -1):
         raise ConfigError(f"trainer.max_epochs={max_epochs} trains nothing: give trainer.max_epochs>=1 "
                           "(or train=false ckpt_path=<file.ckpt> to evaluate a checkpoint)")
+
+
+def _check_learning_rate(cfg: DictConfig) -> None:
+    lr = OmegaConf.select(cfg, "model.optimizer.lr")
+    if lr is not None and (isinstance(lr, bool) or not isinstance(lr, (int, float)) or not math.isfinite(lr) or lr <= 0):
+        raise ConfigError(f"model.optimizer.lr={lr!r} cannot train: give a finite learning rate > 0 (e.g. 1e-3)")
+
+
+#: What a checkpoint holds per trainable parameter, in parameter sizes: the weights and Adam's
+#: two moments.
+_CHECKPOINT_COPIES = 3
+#: Checkpoint files on disk at once at most: best, last, and the one being written beside one.
+_CHECKPOINT_FILES = 3
+
+
+def check_disk(cfg: DictConfig, datamodule: StudyDataModule, model: L.LightningModule) -> None:
+    """Refuse, before the first episode is made, a run whose data (splits and feature caches
+    still to make) and checkpoints do not fit the free disk, each filesystem counted once."""
+    state = sum(p.numel() * p.element_size() for p in model.parameters())
+    needs = [(datamodule.disk_need(), datamodule.root, "its data (splits and feature caches still to make)")]
+    if cfg.train:
+        needs.append((_CHECKPOINT_FILES * _CHECKPOINT_COPIES * state, Path(cfg.paths.output_dir), "its checkpoints"))
+    by_disk: dict[int, tuple[int, Path, list[str]]] = {}
+    for need, target, what in needs:
+        device = os.stat(existing_ancestor(target)).st_dev
+        total, first, whats = by_disk.get(device, (0, target, []))
+        by_disk[device] = (total + need, first, [*whats, f"{what}: {human_bytes(need)}"])
+    for need, target, whats in by_disk.values():
+        if need:
+            check_space(need, target, f"this run ({'; '.join(whats)})",
+                        "free space there, or point paths.data_dir / hydra.run.dir at a larger disk")
+
+
+@contextlib.contextmanager
+def run_folder_held(folder: Path) -> Iterator[None]:
+    """Hold ``folder`` (a run's output folder) for this process: a second run given the same
+    folder while this one lives is refused, naming the holder. The lock goes with its holder,
+    so a killed run's folder is free for the rerun that resumes it. Under DDP only the first
+    process holds it (the others share its folder)."""
+    if rank_zero_only.rank != 0:
+        yield
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    lock, holder = FileLock(folder / ".run.lock"), folder / ".run.lock.holder"
+    try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        who = holder.read_text() if holder.is_file() else "another process"
+        raise ConfigError(f"run folder {folder} is in use by a live run ({who}); wait for it to end, or give this run "
+                          "another folder (hydra.run.dir=...)") from None
+    try:
+        write_atomic(holder, f"pid {os.getpid()} on {socket.gethostname()}")
+        yield
+    finally:
+        holder.unlink(missing_ok=True)
+        lock.release()
 
 
 def last_checkpoint(cfg: DictConfig) -> Path | None:
@@ -193,17 +257,20 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     the ``StudyReport`` callback, which also records the run's config, times and provenance)."""
     L.seed_everything(cfg.seed, workers=True)
     datamodule, model, trainer = build(cfg)
-    ckpt = checkpoint_to_load(cfg)
-    if ckpt is not None:
-        state = check_checkpoint_fits(ckpt, model, OmegaConf.to_container(cfg.model, resolve=True))
+    with run_folder_held(Path(cfg.paths.output_dir)):
+        ckpt = checkpoint_to_load(cfg)
+        if ckpt is not None:
+            state = check_checkpoint_fits(ckpt, model, OmegaConf.to_container(cfg.model, resolve=True))
+            if cfg.train:
+                log.info("resuming from %s: %d epochs done (step %d); training continues from there",
+                         ckpt, int(state.get("epoch", 0)) + 1, int(state.get("global_step", 0)))
+        log.info("data: %s; run dir: %s (relative paths are anchored at %s)", datamodule.root, cfg.paths.output_dir,
+                 PROJECT_ROOT)
+        check_disk(cfg, datamodule, model)
+        datamodule.prepare_data()  # missing splits and feature caches (both resume), timed by the DataModule
         if cfg.train:
-            log.info("resuming from %s: %d epochs done (step %d); training continues from there",
-                     ckpt, int(state.get("epoch", 0)) + 1, int(state.get("global_step", 0)))
-    log.info("data: %s; run dir: %s (relative paths are anchored at %s)", datamodule.root, cfg.paths.output_dir, PROJECT_ROOT)
-    datamodule.prepare_data()  # missing splits and feature caches (both resume), timed by the DataModule
-    if cfg.train:
-        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt)
-    trainer.test(model, datamodule=datamodule, ckpt_path=None if cfg.train else ckpt, verbose=False)
+            trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt)
+        trainer.test(model, datamodule=datamodule, ckpt_path=None if cfg.train else ckpt, verbose=False)
     report = next((c for c in trainer.callbacks if isinstance(c, StudyReport)), None)
     if report is None:
         return {}

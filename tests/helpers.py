@@ -53,13 +53,15 @@ def config_arguments(node: str, *overrides: str, without: Sequence[str] = ()) ->
 
 def run_cli(script: str, *args: str) -> None:
     """``python <script> <args>`` (a path from the repository root), run in this process so the
-    test session's imports are reused."""
-    argv = sys.argv
+    test session's imports are reused; the working directory the entry point moves to (the
+    project root) is left again afterwards."""
+    argv, cwd = sys.argv, os.getcwd()
     sys.argv = [str(ROOT / script), *args]
     try:
         runpy.run_path(str(ROOT / script), run_name="__main__")
     finally:
         sys.argv = argv
+        os.chdir(cwd)
 
 
 class KillAtBatch(L.Callback):

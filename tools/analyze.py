@@ -16,6 +16,7 @@ import hydra
 from omegaconf import DictConfig
 
 from mmlang.analysis import analyze
+from mmlang.entry import run_entry_point
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="analyze")
@@ -24,4 +25,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

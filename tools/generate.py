@@ -12,6 +12,7 @@ import hydra
 from omegaconf import DictConfig
 
 from mmlang.data.card import CARD_FILE
+from mmlang.entry import run_entry_point
 from mmlang.training import build_data
 
 
@@ -24,4 +25,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -19,6 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from mmlang.data.pixels import drop_pixels, restore_pixels
+from mmlang.entry import run_entry_point
 from mmlang.files import human_bytes
 from mmlang.training import ConfigError, build_data
 
@@ -44,4 +45,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

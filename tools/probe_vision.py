@@ -27,6 +27,7 @@ from mmlang.data.conditions import TRAIN, VAL
 from mmlang.data.features import compute_features, load_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import open_split
+from mmlang.entry import run_entry_point
 from mmlang.keys import INTERACTION, LENGTH
 from mmlang.metrics.probe import linear_probe, sample_frames
 from mmlang.training import ConfigError, build_data
@@ -69,4 +70,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_entry_point(main)

@@ -23,6 +23,7 @@ from mmlang.callbacks import ConfigInCheckpoint
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.data.storage import require_pixels
+from mmlang.files import write_json_atomic
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
@@ -149,7 +150,7 @@ def analyze(cfg: DictConfig) -> dict[str, Any]:
     stamp = Commits.of([analysis]).stamp()
     for figure in figures:
         stamp_figure(figure, stamp)
-    (out / "analysis.json").write_text(json.dumps(analysis, indent=2))
+    write_json_atomic(out / "analysis.json", analysis)
     log.info("analysis: %s (%d figures)", out / "analysis.json", len(figures))
     return analysis
 

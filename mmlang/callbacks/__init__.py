@@ -2,6 +2,6 @@
 checkpoint needs for an exact resume (random states, the schedule after its epoch's step)."""
 
 from mmlang.callbacks.report import StudyReport
-from mmlang.callbacks.resume import ConfigInCheckpoint, EpochEndSchedule, RandomStateResume
+from mmlang.callbacks.resume import AtomicCheckpointIO, ConfigInCheckpoint, EpochEndSchedule, RandomStateResume
 
-__all__ = ["ConfigInCheckpoint", "EpochEndSchedule", "RandomStateResume", "StudyReport"]
+__all__ = ["AtomicCheckpointIO", "ConfigInCheckpoint", "EpochEndSchedule", "RandomStateResume", "StudyReport"]

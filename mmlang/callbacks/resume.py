@@ -14,6 +14,7 @@ random state), so both shuffle and drop out alike from there on.
 from __future__ import annotations
 
 import copy
+import io
 import random
 from types import SimpleNamespace
 from typing import Any
@@ -21,7 +22,10 @@ from typing import Any
 import lightning as L
 import numpy as np
 import torch
+from lightning.pytorch.plugins.io import TorchCheckpointIO
 from lightning.pytorch.trainer.states import TrainerFn
+
+from mmlang.files import write_atomic
 
 
 class RandomStateResume(L.Callback):
@@ -100,3 +104,17 @@ class ConfigInCheckpoint(L.Callback):
 
     def on_save_checkpoint(self, trainer: L.Trainer, pl_module: L.LightningModule, checkpoint: dict[str, Any]) -> None:
         checkpoint[self.KEY] = self.model_config
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Checkpoints written as every other file a run keeps (``mmlang.files.write_atomic``): into
+    a temporary file in the checkpoint's own folder, then renamed over the old one. Lightning's
+    own writes through a temporary file in ``$TMPDIR`` and moves it, which on another filesystem
+    is a copy that a full disk tears. Passed to the trainer by ``mmlang.training.build``."""
+
+    def save_checkpoint(self, checkpoint: dict[str, Any], path: Any, storage_options: Any | None = None) -> None:
+        if storage_options is not None:
+            raise TypeError(f"{type(self).__name__} writes local files and takes no storage_options, got {storage_options!r}")
+        buffer = io.BytesIO()  # serialized first: a failed write is then an OSError, not torch's zip-writer error
+        torch.save(checkpoint, buffer)
+        write_atomic(path, buffer.getvalue())

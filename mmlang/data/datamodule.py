@@ -13,9 +13,9 @@ from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
 from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition, test_draw_name
-from mmlang.data.features import FeatureExtractor, compute_features, with_features
+from mmlang.data.features import INFO_FILE, FeatureExtractor, cache_bytes, cache_directory, compute_features, with_features
 from mmlang.data.generate import generate_splits
-from mmlang.data.storage import SplitSpec, load_split, rendered_by, require_pixels, world_from_config
+from mmlang.data.storage import SPEC_FILE, SplitSpec, load_split, rendered_by, require_pixels, world_from_config
 from mmlang.files import anchored
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH, PIXELS
 
@@ -150,6 +150,8 @@ class StudyDataModule(L.LightningDataModule):
             raise ValueError(f"unknown test sets {unknown}; valid: {', '.join(TEST_SPLITS)}")
         if len(set(test_sets)) < len(test_sets):
             raise ValueError(f"test_sets={list(test_sets)} names a set twice; name each once")
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+            raise ValueError(f"batch_size={batch_size!r} must be a whole number of episodes >= 1 (data.batch_size)")
         missing = [k for k in ("train", "val", "test") if k not in episodes]
         if missing:
             raise ValueError(f"episodes lacks {missing}; give train, val and test counts")
@@ -194,6 +196,19 @@ class StudyDataModule(L.LightningDataModule):
 
     def split_paths(self) -> dict[str, Path]:
         return {split: spec.directory(self.root) for split, spec in self.specs.items()}
+
+    def disk_need(self) -> int:
+        """Bytes that ``prepare_data`` will still write under ``root``: the splits not yet
+        allocated and the feature caches not yet begun (what was begun has its blocks already)."""
+        need = 0
+        for spec in {spec.digest: spec for spec in self.specs.values()}.values():
+            path = spec.directory(self.root)
+            if not (path / SPEC_FILE).exists():
+                need += spec.bytes_estimate()
+            for extractor in self.features.values():
+                if not (cache_directory(path, extractor) / INFO_FILE).exists():
+                    need += cache_bytes(spec.n_episodes, spec.max_frames, extractor.feature_size)
+        return need
 
     def prepare_data(self) -> None:
         """Generate whatever split is missing, then cache its features (both resume)."""

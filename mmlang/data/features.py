@@ -27,6 +27,7 @@ from mmlang.data.storage import (
     DatasetError,
     allocate_arrays,
     check_space,
+    interrupted_at,
     make_once,
     open_arrays,
     open_split,
@@ -54,6 +55,12 @@ class FeatureExtractor(Protocol):
         """``[N, H, W, 3]`` uint8 frames -> ``[N, feature_size]`` features."""
 
 
+def cache_bytes(n_episodes: int, max_frames: int, feature_size: int) -> int:
+    """The disk a cache of ``n_episodes`` x ``max_frames`` frames takes: features, checksums,
+    done flags."""
+    return n_episodes * max_frames * feature_size * CACHE_DTYPE.itemsize + n_episodes * (8 + 1)
+
+
 def cache_directory(split_path: Path, extractor: FeatureExtractor) -> Path:
     return Path(split_path) / FEATURES_DIR / extractor.digest
 
@@ -75,7 +82,7 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
     directory = cache_directory(split_path, extractor)
     split = open_split(Path(split_path))
     n, t = split[MASK].shape
-    need = n * t * extractor.feature_size * CACHE_DTYPE.itemsize + n * (8 + 1)  # features, checksums, done flags
+    need = cache_bytes(n, t, extractor.feature_size)
 
     def finished() -> bool:
         return (directory / INFO_FILE).exists() and bool(_open_cache(directory, extractor)[DONE].all())
@@ -90,7 +97,7 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
                                         DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]), directory / DATA_DIR)
             write_json_atomic(directory / INFO_FILE, _info(extractor), sort_keys=True)
         _fill(split, _open_cache(directory, extractor), extractor, frames_per_batch, device, progress,
-              f"features {Path(split_path).name}")
+              f"features {Path(split_path).name}", directory)
 
     with space_errors_explained(directory, f"feature cache {directory.name}", need):
         make_once(directory, finished, compute, "caching features into")
@@ -98,7 +105,7 @@ def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_b
 
 
 def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, frames_per_batch: int,
-          device: str | torch.device | None, progress: bool, desc: str) -> None:
+          device: str | torch.device | None, progress: bool, desc: str, directory: Path) -> None:
     """Compute the features of the episodes not yet done in ``cache``, marking each done."""
     todo = [i for i in range(cache.shape[0]) if not bool(cache[DONE][i])]
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
@@ -106,15 +113,19 @@ def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, fra
     per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
     with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=desc, unit="frame", disable=not progress,
               dynamic_ncols=True) as bar:
-        for start in range(0, len(todo), per_batch):
-            episodes = todo[start:start + per_batch]
-            frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
-            features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
-            for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
-                cache[FEATURES][i, :len(chunk)] = chunk
-                cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
-                cache[DONE][i] = True  # last: an episode counts once all of it is on disk
-            bar.update(len(frames))
+        try:
+            for start in range(0, len(todo), per_batch):
+                episodes = todo[start:start + per_batch]
+                frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
+                features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
+                for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
+                    cache[FEATURES][i, :len(chunk)] = chunk
+                    cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
+                    cache[DONE][i] = True  # last: an episode counts once all of it is on disk
+                bar.update(len(frames))
+        except KeyboardInterrupt:
+            bar.close()
+            raise interrupted_at(directory, int(cache[DONE].sum()), cache.shape[0], desc) from None
 
 
 def _open_cache(directory: Path, extractor: FeatureExtractor) -> TensorDict:

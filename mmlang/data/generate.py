@@ -8,10 +8,13 @@ interrupted run stopped. Slots are marked done only after their data is written.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import logging
 import multiprocessing as mp
 import os
+import signal
+import sys
 import time
 import uuid
 from collections import Counter
@@ -35,6 +38,7 @@ from mmlang.data.storage import (
     SplitSpec,
     allocate,
     check_space,
+    interrupted_at,
     load_split,
     make_once,
     open_split,
@@ -49,6 +53,8 @@ from mmlang.sim.vulkan import renderer
 from mmlang.sim.world import WorldConfig
 
 log = logging.getLogger(__name__)
+#: prctl's option that sends a process a signal when its parent dies (linux/prctl.h).
+_PR_SET_PDEATHSIG = 1
 
 
 #: The split this process writes into, keyed by (path, token of the generate call): reopened
@@ -59,7 +65,12 @@ _OPEN_SPLIT: tuple[tuple[str, str], TensorDict] | None = None
 def _start_worker(renderer_threads: int | None = None) -> None:
     """Prepare a worker process. With several workers each gets one renderer thread: a CPU
     renderer's threads would otherwise compete with the other workers' physics, while one
-    thread each lets one worker's rendering overlap another's physics."""
+    thread each lets one worker's rendering overlap another's physics. A worker leaves Ctrl-C
+    to the process that started it (which stops the pool and says what was kept), and ends
+    with that process, even when it is killed with -9 (Linux: ``PR_SET_PDEATHSIG``)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform == "linux":
+        ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     if renderer_threads is not None:
         os.environ["LP_NUM_THREADS"] = str(renderer_threads)  # lavapipe reads it when its device starts
         torch.set_num_threads(1)  # the env's small tensor ops gain nothing from more, and would compete
@@ -165,8 +176,12 @@ def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: A
         if pool is None and tasks:
             pool = stack.enter_context(worker_pool(workers))
         results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
-        for _ in results:
-            bar.update()
+        try:
+            for _ in results:
+                bar.update()
+        except KeyboardInterrupt:
+            bar.close()
+            raise interrupted_at(path, int(open_split(path)[DONE].sum()), len(plan), f"generating {spec.split}") from None
     _finish(spec, path, plan, time.perf_counter() - start, workers)
 
 

@@ -70,6 +70,17 @@ class DatasetError(RuntimeError):
     """A dataset on disk is incomplete, corrupted or not the one requested."""
 
 
+class WorkInterrupted(KeyboardInterrupt):
+    """Ctrl-C in the middle of generating a split or caching its features; the message says what
+    is on disk and that the same command resumes (the entry points print it as one line)."""
+
+
+def interrupted_at(path: Path, done: int, total: int, what: str) -> WorkInterrupted:
+    """The interruption of ``what`` at ``path`` with ``done`` of ``total`` episodes kept."""
+    return WorkInterrupted(f"{what}: {done} of {total} episodes are on disk in {path}; run the same command again "
+                           "to resume from there")
+
+
 @dataclass(frozen=True)
 class SplitSpec:
     """Everything that decides a split's content."""
@@ -201,7 +212,7 @@ def allocate_arrays(empty: TensorDict, folder: Path) -> TensorDict:
         raise
 
 
-def _existing_ancestor(path: Path) -> Path:
+def existing_ancestor(path: Path) -> Path:
     """The nearest folder at or above ``path`` that exists: where its files will take space."""
     path = path.absolute()
     return next(p for p in (path, *path.parents) if p.exists())
@@ -210,7 +221,7 @@ def _existing_ancestor(path: Path) -> Path:
 def check_space(need: int, target: Path, what: str, fix: str) -> None:
     """Refuse, before any slow step, to start ``what`` (about ``need`` bytes in ``target``)
     on a disk that cannot hold it."""
-    where = _existing_ancestor(target)
+    where = existing_ancestor(target)
     free = shutil.disk_usage(where).free
     log.info("%s: about %s on disk, %s free under %s", what, human_bytes(need), human_bytes(free), where)
     if need > free * 0.95:
@@ -227,7 +238,7 @@ def space_errors_explained(target: Path, what: str, need: int) -> Iterator[None]
     except OSError as error:
         if error.errno not in SPACE_ERRORS:
             raise
-        free = shutil.disk_usage(_existing_ancestor(target)).free
+        free = shutil.disk_usage(existing_ancestor(target)).free
         limit = " (or raise the file-size limit, ulimit -f)" if error.errno == errno.EFBIG else ""
         raise DiskFullError(error.errno, f"{what} ran out of space writing {target.absolute()} "
                             f"({os.strerror(error.errno)}): it needs about {human_bytes(need)} and "
