@@ -1,8 +1,12 @@
 """mmlang: multimodal language learning from simulation, and when it generalizes."""
 
-from omegaconf import OmegaConf
+from mmlang import kernels
 
-from mmlang.files import PROJECT_ROOT
+kernels.pin()  # before anything loads torch: its CPU kernels are chosen once (mmlang/kernels.py)
+
+from omegaconf import OmegaConf  # noqa: E402
+
+from mmlang.files import PROJECT_ROOT  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import torch
 
+from mmlang import kernels
 from mmlang.files import PROJECT_ROOT
 
 #: The libraries whose versions decide a result (the rest of the stack is pinned through them).
@@ -61,22 +62,48 @@ def library_versions(names: Iterable[str] = LIBRARIES) -> dict[str, str | None]:
     return versions
 
 
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo`` on Linux, else what ``platform`` says)."""
+#: CPU flags that decide which floating-point kernels a library may pick (``/proc/cpuinfo`` names).
+KERNEL_FLAGS = ("sse4_2", "avx", "avx2", "fma", "f16c", "avx_vnni")
+#: Flag families recorded whole: every AVX-512 and AMX extension.
+KERNEL_FLAG_PREFIXES = ("avx512", "amx")
+
+
+def _cpuinfo() -> dict[str, str]:
+    """The first processor's entries of ``/proc/cpuinfo`` (empty where there is none)."""
+    entries: dict[str, str] = {}
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+            if not line.strip():
+                break
+            key, _, value = line.partition(":")
+            entries[key.strip()] = value.strip()
     except OSError:
         pass
-    return platform.processor() or platform.machine()
+    return entries
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else what ``platform`` says)."""
+    return _cpuinfo().get("model name") or platform.processor() or platform.machine()
+
+
+def cpu_identity() -> dict[str, Any]:
+    """Vendor, family, model and stepping (which generation a model name like ``AMD EPYC`` is),
+    and the instruction-set extensions that decide the floating-point kernels."""
+    info = _cpuinfo()
+    flags = set(info.get("flags", "").split())
+    return {"vendor": info.get("vendor_id"), "family": info.get("cpu family"), "model": info.get("model"),
+            "stepping": info.get("stepping"),
+            "kernel_flags": sorted(f for f in flags if f in KERNEL_FLAGS or f.startswith(KERNEL_FLAG_PREFIXES))}
 
 
 def machine() -> dict[str, Any]:
-    """The hardware a run used: CPU model and the cores this process may use, GPUs."""
+    """The hardware a run used: CPU model, generation and kernel-deciding flags, the cores this
+    process may use, GPUs, and the CPU kernels it computed with (``mmlang.kernels``)."""
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     gpus = [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())] if torch.cuda.is_available() else []
-    return {"host": platform.node(), "cpu": cpu_model(), "cpu_cores": cores, "gpus": gpus, "gpu_count": len(gpus),
+    return {"host": platform.node(), "cpu": cpu_model(), "cpu_identity": cpu_identity(), "cpu_cores": cores,
+            "kernels": kernels.record(), "gpus": gpus, "gpu_count": len(gpus),
             "python": platform.python_version(), "platform": platform.platform()}
 
 

@@ -17,7 +17,8 @@ the best:
   5 cm object spans 8 pixels at 128x72; ImageNet networks were trained on objects of 100+).
   Cropping first buys the enlargement for fewer pixels.
 
-``fingerprint`` names all of it plus the weights, so a cache made otherwise is never reused.
+``fingerprint`` names all of it plus the weights and the CPU kernels (``mmlang.kernels``), so a
+cache made otherwise is never reused.
 Weights are never random: a backbone without its pretrained weights fails at construction,
 before any data work, naming the fix.
 
@@ -51,6 +52,7 @@ import torchvision
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from mmlang import kernels
 from mmlang.models.encoders.images import IMAGENET_MEAN, IMAGENET_STD, WeightsUnavailableError, frames_to_images
 from mmlang.models.encoders.weights import file_identity, torchvision_state
 
@@ -119,7 +121,8 @@ class FrozenBackbone(nn.Module, ABC):
                     **({"crop": list(self.crop)} if self.crop is not None else {})}
         #: Everything that decides the features: a cache with another fingerprint is stale.
         self.fingerprint = json.dumps({"backbone": type(self).__name__, "weights": self.weights_id(),
-                                       "format": FEATURE_FORMAT, **read_out}, sort_keys=True)
+                                       "format": FEATURE_FORMAT, "kernels": kernels.identity(), **read_out},
+                                      sort_keys=True)
         network, self._maps = self.load()
         self.__dict__["_network"] = network  # not a submodule: outside state_dict and checkpoints
         self.eval()
