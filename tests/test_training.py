@@ -121,6 +121,8 @@ def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, dat
     assert all(v >= 0 for v in results["seconds"].values())
     assert results["resumed_from"] is None and results["epochs_trained"] == 1
     assert 0 < results["parameters"]["trainable"] <= results["parameters"]["total"]
+    # what the process owned, without the dataset pages it mapped, within its peak resident size
+    assert 0.1 < results["peak_memory_gib"] <= results["peak_resident_gib"]
 
 
 @pytest.mark.parametrize("override, message", [

@@ -4,7 +4,6 @@ a printed table, confusion matrices and example sentences as pictures (and in wa
 from __future__ import annotations
 
 import math
-import resource
 import time
 from pathlib import Path
 from typing import Any
@@ -16,6 +15,7 @@ from lightning.pytorch.trainer.states import TrainerFn
 
 from mmlang.files import write_json_atomic
 from mmlang.keys import MASK, WORD
+from mmlang.memory import OwnedMemoryPeak, peak_resident_bytes
 from mmlang.language import VOCABULARY
 from mmlang.metrics import decode_sentences, sentence_text
 from mmlang.models import parameter_counts
@@ -46,6 +46,7 @@ class StudyReport(L.Callback):
         self.resumed_from: dict[str, Any] | None = None
         self.evaluated_checkpoint: str | None = None
         self.code = git_state()  # the commit the run started from: the checkout may move on while it runs
+        self.memory = OwnedMemoryPeak()  # from here: data preparation, training and evaluation
         self._fitted = False
         self._started = 0.0
 
@@ -93,8 +94,11 @@ class StudyReport(L.Callback):
                 logger.log_table("examples", columns=list(examples[0]), data=[list(e.values()) for e in examples])
 
     def _context(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, Any]:
-        """What the run was: config, datasets, provenance, per-phase times, size, resume."""
+        """What the run was: config, datasets, provenance, per-phase times, size, resume, and
+        memory: the peak it owned (``peak_memory_gib``) and the peak resident size, mapped
+        dataset pages included (``peak_resident_gib``; ``mmlang.memory``)."""
         datamodule = trainer.datamodule
+        owned = self.memory.stop()
         specs = getattr(datamodule, "specs", {})
         data_seconds = getattr(datamodule, "seconds", {})
         return {
@@ -106,7 +110,8 @@ class StudyReport(L.Callback):
             "evaluated_checkpoint": self.evaluated_checkpoint,
             "parameters": parameter_counts(pl_module),
             "epochs_trained": trainer.current_epoch if self._fitted else None,
-            "peak_memory_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            "peak_memory_gib": None if owned is None else owned / 2**30,
+            "peak_resident_gib": peak_resident_bytes() / 2**30,
         }
 
     def table(self) -> str:
