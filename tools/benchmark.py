@@ -4,6 +4,7 @@
     python tools/benchmark.py workers --size 128x72 --episodes 24
     python tools/benchmark.py training --episodes 64 --epochs 10
     python tools/benchmark.py profile --size 128x72 --episodes 40
+    python tools/benchmark.py kernels --size 128x72 --episodes 12 --epochs 40
 
 generation: recorded interactions (physics, IK, rendering), rendering in step and overlapped
     with the next frame's simulation, vs a render-only loop of the same scene at the same size
@@ -19,6 +20,11 @@ profile: where a recorded frame's time goes (cProfile over generating a split wi
 training: frames/s of the Lightning module's training loop vs a plain PyTorch loop over the
     same model, loader and batches (same seed, no validation), with the conv encoder on pixels
     and with the default frozen backbone on its cached features.
+kernels: what mmlang's CPU kernel pin (mmlang/kernels.py) costs: the default frozen backbone's
+    frames/s (--episodes x 40 frames) and the default model's training steps/s (--epochs steps
+    on batches of 32 of its cached-feature size), pinned and native, each in fresh processes
+    (the switches act before torch loads), alternated in two rounds; and whether the two give
+    the same bytes.
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
 """
 
@@ -254,9 +260,86 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
     return result
 
 
+def kernels_child(size: tuple[int, int], frames: int, steps: int) -> dict:
+    """One kernel setting's measurement (``kernels``' child process): backbone frames/s and
+    training steps/s of the default model, with digests of the features and trained weights."""
+    import hashlib
+
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+    from tensordict import TensorDict
+
+    from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS
+    from mmlang.kernels import record
+    from mmlang.language import VOCABULARY
+
+    with initialize_config_dir(str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        model_cfg = compose("train").model
+    torch.manual_seed(0)
+    model = instantiate(model_cfg, _convert_="all", scheduler=None)
+    (key, extractor), = model.cached_features().items()
+    generator = torch.Generator().manual_seed(0)
+    pixels = torch.randint(0, 256, (frames, size[1], size[0], 3), dtype=torch.uint8, generator=generator)
+    with torch.no_grad():
+        extractor(pixels[:8])  # first-call set-up (oneDNN primitives) outside the timing
+        start = time.perf_counter()
+        features = torch.cat([extractor(chunk) for chunk in pixels.split(256)]).half()
+        feature_seconds = time.perf_counter() - start
+    batch_size, length = 32, 40
+    batch = TensorDict({key: torch.randn(batch_size, length, extractor.feature_size, generator=generator),
+                        JOINTS: torch.randn(batch_size, length, 6, generator=generator),
+                        WORD: torch.randint(0, len(VOCABULARY), (batch_size, length), generator=generator),
+                        MASK: torch.ones(batch_size, length, dtype=torch.bool),
+                        INTERACTION: torch.randint(1, len(VOCABULARY), (batch_size, 3), generator=generator),
+                        DISTRACTOR: torch.zeros(batch_size, 2, dtype=torch.int64),
+                        LENGTH: torch.full((batch_size,), length)}, batch_size=[batch_size])
+    optimizer = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=1e-3)
+    model.train()
+    start = time.perf_counter()
+    for _ in range(steps):
+        loss = model.training_step(batch, 0)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    train_seconds = time.perf_counter() - start
+    weights = b"".join(p.detach().numpy().tobytes() for p in model.parameters() if p.requires_grad)
+    return {"kernels": record(), "backbone_frames_per_s": frames / feature_seconds, "train_steps_per_s": steps / train_seconds,
+            "features_digest": hashlib.blake2b(features.numpy().tobytes(), digest_size=8).hexdigest(),
+            "weights_digest": hashlib.blake2b(weights, digest_size=8).hexdigest()}
+
+
+def bench_kernels(size: tuple[int, int], episodes: int, steps: int) -> dict:
+    """``kernels_child`` pinned and native, alternated over two rounds (so both see the same
+    machine), each in a fresh process; ratios pinned/native."""
+    import subprocess
+    import sys
+
+    from mmlang.kernels import OPT_OUT, PINNED
+
+    base = {k: v for k, v in os.environ.items() if k not in PINNED and k != OPT_OUT}
+    settings = {"pinned": base, "native": {**base, OPT_OUT: "1"}}
+    runs: dict[str, list[dict]] = {name: [] for name in settings}
+    for _ in range(2):
+        for name, env in settings.items():
+            done = subprocess.run([sys.executable, __file__, "kernels-child", "--size", f"{size[0]}x{size[1]}",
+                                   "--episodes", str(episodes), "--epochs", str(steps)],
+                                  env=env, capture_output=True, text=True, check=True)
+            runs[name].append(json.loads(done.stdout.strip().splitlines()[-1]))
+    result: dict = {"benchmark": "kernels", "size": f"{size[0]}x{size[1]}", "frames": episodes * 40, "steps": steps}
+    for name, measured in runs.items():
+        result[f"{name}_capability"] = measured[0]["kernels"]["aten_capability"]
+        for metric in ("backbone_frames_per_s", "train_steps_per_s"):
+            result[f"{name}_{metric}"] = sum(m[metric] for m in measured) / len(measured)
+    for metric in ("backbone_frames_per_s", "train_steps_per_s"):
+        result[f"pinned_over_native_{metric}"] = result[f"pinned_{metric}"] / result[f"native_{metric}"]
+    for digest in ("features_digest", "weights_digest"):
+        result[f"same_{digest.split('_')[0]}"] = runs["pinned"][0][digest] == runs["native"][0][digest]
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile"))
+    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--epochs", type=int, default=10, help="training: epochs (Lightning's start-up is amortized over them)")
@@ -267,6 +350,11 @@ def main() -> None:
         result = bench_workers(args.size, args.episodes)
     elif args.benchmark == "profile":
         result = bench_profile(args.size, args.episodes)
+    elif args.benchmark == "kernels-child":
+        print(json.dumps(kernels_child(args.size, args.episodes * 40, args.epochs)))
+        return
+    elif args.benchmark == "kernels":
+        result = bench_kernels(args.size, args.episodes, args.epochs)
     else:
         result = bench_training(args.episodes, args.epochs)
     result["threads"] = torch.get_num_threads()
