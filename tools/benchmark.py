@@ -22,9 +22,9 @@ training: frames/s of the Lightning module's training loop vs a plain PyTorch lo
     and with the default frozen backbone on its cached features.
 kernels: what mmlang's CPU kernel pin (mmlang/kernels.py) costs: the default frozen backbone's
     frames/s (--episodes x 40 frames) and the default model's training steps/s (--epochs steps
-    on batches of 32 of its cached-feature size), pinned and native, each in fresh processes
-    (the switches act before torch loads), alternated in two rounds; and whether the two give
-    the same bytes.
+    on batches of 32 of its cached-feature size), pinned, native and pinned on one thread, each
+    in fresh processes (the switches act before torch loads), alternated in two rounds; and
+    whether native kernels or one thread give the pinned run's bytes.
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
 """
 
@@ -309,15 +309,19 @@ def kernels_child(size: tuple[int, int], frames: int, steps: int) -> dict:
 
 
 def bench_kernels(size: tuple[int, int], episodes: int, steps: int) -> dict:
-    """``kernels_child`` pinned and native, alternated over two rounds (so both see the same
-    machine), each in a fresh process; ratios pinned/native."""
+    """``kernels_child`` pinned, native and pinned on one thread, alternated over two rounds (so
+    all see the same machine), each in a fresh process; ratios pinned/native."""
     import subprocess
     import sys
 
     from mmlang.kernels import OPT_OUT, PINNED
 
     base = {k: v for k, v in os.environ.items() if k not in PINNED and k != OPT_OUT}
-    settings = {"pinned": base, "native": {**base, OPT_OUT: "1"}}
+    settings = {
+        "pinned": base,
+        "native": {**base, OPT_OUT: "1"},
+        "pinned_1_thread": {**base, "OMP_NUM_THREADS": "1"},
+    }
     runs: dict[str, list[dict]] = {name: [] for name in settings}
     for _ in range(2):
         for name, env in settings.items():
@@ -333,7 +337,9 @@ def bench_kernels(size: tuple[int, int], episodes: int, steps: int) -> dict:
     for metric in ("backbone_frames_per_s", "train_steps_per_s"):
         result[f"pinned_over_native_{metric}"] = result[f"pinned_{metric}"] / result[f"native_{metric}"]
     for digest in ("features_digest", "weights_digest"):
-        result[f"same_{digest.split('_')[0]}"] = runs["pinned"][0][digest] == runs["native"][0][digest]
+        kind = digest.split("_")[0]
+        result[f"same_{kind}_native"] = runs["pinned"][0][digest] == runs["native"][0][digest]
+        result[f"same_{kind}_1_thread"] = runs["pinned"][0][digest] == runs["pinned_1_thread"][0][digest]
     return result
 
 
