@@ -49,6 +49,7 @@ def words_of(kind: tuple[str, ...], index: torch.Tensor) -> torch.Tensor:
     return torch.tensor([WORD_ID[w] for w in kind])[index]
 
 
+@pytest.mark.long
 def test_a_probe_reads_a_planted_factor_and_an_absent_one_at_chance() -> None:
     """The object is in the state's first four values, the colour (four values, drawn
     independently) in none: the object is read at > 95 %, the colour at chance 25 % +- 8 points."""
@@ -67,6 +68,7 @@ def test_a_probe_reads_a_planted_factor_and_an_absent_one_at_chance() -> None:
     assert action.accuracy[VAL] == 1.0 and action.chance == 1.0  # one action: nothing to tell apart
 
 
+@pytest.mark.long
 def test_distractor_probes_read_the_other_object_s_words_where_the_state_holds_them() -> None:
     """V2 scenes: the state holds the target's colour and the distractor's object, not the
     distractor's colour (drawn independently): the distractor's object is read at > 95 %, its
@@ -90,6 +92,7 @@ def test_distractor_probes_read_the_other_object_s_words_where_the_state_holds_t
     assert target_colour.accuracy[VAL] > 0.95
 
 
+@pytest.mark.long
 def test_factorization_tells_an_additive_code_from_a_combination_code() -> None:
     """Four actions x four objects, the diagonal held out. A state that adds an action code and
     an object code reads the object of unseen combinations (score near 1); one that gives every
@@ -120,6 +123,7 @@ def test_factorization_tells_an_additive_code_from_a_combination_code() -> None:
     assert scores[True]["colour"] is None  # one colour: val is at chance, nothing to transfer
 
 
+@pytest.mark.long
 def test_phases_follow_the_teachers_words_of_real_episodes(tmp_path: Path, data_dir: Path) -> None:
     """motion: every frame before the first word; before_<slot>: the one frame before the
     slot's word; at_<slot>: exactly the frames saying the interaction's word of that slot."""
@@ -143,6 +147,7 @@ def test_phases_follow_the_teachers_words_of_real_episodes(tmp_path: Path, data_
         assert start == length  # the sentence ends the episode; padding is in no phase
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", ARCHITECTURES)
 def test_every_architecture_s_state_is_recorded_frame_by_frame(name: str) -> None:
     """Each state module's output at every frame, free-running, as many frames as the pass has;
@@ -171,6 +176,7 @@ def tiny_runs(tmp_path_factory: pytest.TempPathFactory, data_dir: Path) -> dict[
     return checkpoints
 
 
+@pytest.mark.long
 def test_recorded_states_are_what_the_head_reads(tiny_runs: dict[str, Path], tmp_path: Path) -> None:
     """The core outputs caught frame by frame in free-running give the network's own words."""
     cfg = compose_run(tmp_path, tmp_path / "unused", f"ckpt_path={tiny_runs['lstm']}", *QUICK_ANALYSIS,
@@ -184,6 +190,7 @@ def test_recorded_states_are_what_the_head_reads(tiny_runs: dict[str, Path], tmp
         sum(int(recording.phase[f"at_{s}"].sum()) for s in SLOTS)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("arch, attention", [("lstm", False), ("spatial_attention", True)])
 def test_the_tool_analyses_a_tiny_run(arch: str, attention: bool, tiny_runs: dict[str, Path], tmp_path: Path) -> None:
     run_cli("tools/analyze.py", f"ckpt_path={tiny_runs[arch]}", f"hydra.run.dir={tmp_path}", *QUICK_ANALYSIS)
@@ -203,6 +210,7 @@ def test_the_tool_analyses_a_tiny_run(arch: str, attention: bool, tiny_runs: dic
     assert len(made["commit"]) == 40 and made["machine"]["cpu_cores"] >= 1 and made["date"]
 
 
+@pytest.mark.long
 def test_a_finished_run_whose_checkpoint_is_gone_is_retrained_and_checked(tiny_runs: dict[str, Path],
                                                                          tmp_path: Path) -> None:
     """analysis.run names a run by its results.json; with its outputs gone, the run is retrained

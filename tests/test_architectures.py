@@ -85,6 +85,7 @@ def fabricated_batch(model: LanguageLearner, batch_size: int = 3, frames: int = 
     }, batch_size=[batch_size])
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", ARCHITECTURES)
 def test_a_model_reads_only_what_the_study_network_sees(name: str) -> None:
     model = build(*ARCHITECTURES[name])
@@ -96,6 +97,7 @@ def test_a_model_reads_only_what_the_study_network_sees(name: str) -> None:
     assert reads <= PERCEPTION | {"word_input", "slot_mask"}, reads
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", ARCHITECTURES)
 def test_free_running_is_teacher_forcing_on_the_model_s_own_words(name: str) -> None:
     """Stepped frame by frame with its own previous word, a model gives what the whole-sequence
@@ -109,6 +111,7 @@ def test_free_running_is_teacher_forcing_on_the_model_s_own_words(name: str) -> 
     torch.testing.assert_close(model(own, "teacher_forced"), free, atol=1e-4, rtol=1e-4)
 
 
+@pytest.mark.long
 def test_slot_network_says_a_word_only_through_its_slot() -> None:
     """The output is a distribution (log-probabilities summing to 1) that factorizes as
     p(slot speaking) x p(word | slot); a slot's gates, fixed by the named prior, are exactly 0/1
@@ -150,6 +153,7 @@ def test_width_cost_charges_each_gate_by_its_modality_s_width() -> None:
         build("arch=slots", "+model.gate_cost=bits")
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n.startswith("arch=") and n != "arch=lstm"])
 def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp_path: Path, data_dir: Path) -> None:
     cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], "trainer.max_epochs=2")
@@ -176,6 +180,7 @@ def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -
     assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
 
 
+@pytest.mark.long
 def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> None:
     """From real results.json files: the grid's LSTM runs, and the same runs relabelled as
     another architecture with generalization raised by 30 points in one condition (Welch:
@@ -303,6 +308,7 @@ def test_tuning_keeps_the_learning_rate_best_on_validation(tmp_path: Path) -> No
     assert 1e-2 not in build_tuning_table([trials], [grid]).learning_rates
 
 
+@pytest.mark.long
 def test_encoder_decoder_says_its_decoded_sentence_on_the_last_frames() -> None:
     """The decoder's three words lie on each episode's last 3-2-3 frames, n/a before; what lies
     after an episode's end (padding) changes nothing; teacher forcing feeds the teacher's words."""

@@ -74,6 +74,7 @@ def cell_means(maps: Tensor, grid: tuple[int, int]) -> Tensor:
     (["stride16"], ["grid", "max"], [3, 4]),             # the default read-out (a 5 x 9 map: cells overlap)
     (["stride16", "stride32"], ["avg", "grid"], [2, 3]),  # two maps: their channels concatenated per cell
 ])
+@pytest.mark.long
 def test_spatial_tokens_are_the_maps_averaged_over_each_grid_cell(frames: Tensor, layers: list[str], pool: list[str],
                                                                   grid: list[int]) -> None:
     backbone = lite0(layers=layers, pool=pool, grid=grid)
@@ -202,6 +203,7 @@ def one_thread() -> Iterator[None]:
     torch.set_num_threads(threads)
 
 
+@pytest.mark.long
 @pytest.mark.usefixtures("one_thread")
 def test_attention_binds_to_the_cell_the_joints_point_at_where_pooling_cannot(backbone: EfficientNetLite0Features) -> None:
     encoder = attention_encoder(backbone, dropout=0.0, d_attention=32, heads=1)

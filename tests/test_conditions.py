@@ -127,6 +127,7 @@ def test_condition_config_files_are_the_ones_the_naming_scheme_writes():
     assert "joints: null" in text and "joints: null" not in tool["grid_experiment"]("v1_c6_o4_a2")
 
 
+@pytest.mark.long
 def test_every_shipped_condition_composes_and_instantiates(data_configs, conditions):
     for name, c in conditions.items():
         assert isinstance(c, Condition) and c.name == name

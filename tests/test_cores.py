@@ -45,6 +45,7 @@ def _steps(core: RecurrentCore, x: torch.Tensor, sizes: list[int], state: object
     return torch.cat(outputs, dim=1), state
 
 
+@pytest.mark.long
 @torch.no_grad()
 def test_steps_and_chunks_equal_the_whole_sequence(make_core: CoreFactory) -> None:
     core = make_core(in_features=IN_FEATURES).eval()
@@ -55,6 +56,7 @@ def test_steps_and_chunks_equal_the_whole_sequence(make_core: CoreFactory) -> No
         assert torch.allclose(_steps(core, x, sizes)[0], whole, atol=1e-5), sizes
 
 
+@pytest.mark.long
 @torch.no_grad()
 def test_state_continues_a_sequence_and_keeps_sequences_apart(make_core: CoreFactory) -> None:
     core = make_core(in_features=IN_FEATURES).eval()
@@ -92,6 +94,7 @@ def test_too_long_sequences_are_refused(name: str) -> None:
         core(x[:, -1:], state)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", [p.stem for p in GROUP])
 @torch.no_grad()
 def test_core_group_swaps_the_fusion_networks_core(name: str) -> None:

@@ -124,6 +124,7 @@ def test_a_split_too_large_for_the_disk_is_refused_in_megabytes_before_anything_
     assert not any(root.rglob("*.memmap")) and not any(root.rglob(SPEC_FILE))  # nothing allocated or rendered
 
 
+@pytest.mark.long
 def test_a_feature_cache_too_large_for_the_disk_is_refused_before_the_extractor_runs(
         reference: tuple[SplitSpec, Path], nearly_full_disk: list[Path]) -> None:
     spec, root = reference
@@ -203,6 +204,7 @@ def wait_for_line(log: Path, text: str, child: subprocess.Popen) -> None:
         time.sleep(0.1)
 
 
+@pytest.mark.long
 @pytest.mark.filterwarnings("error::FutureWarning")
 def test_two_processes_making_one_split_and_its_cache_make_each_once(reference: tuple[SplitSpec, Path],
                                                                      tmp_path: Path,

@@ -61,6 +61,7 @@ def test_generated_split_is_complete_balanced_and_leak_free(reference, condition
     assert (spec.directory(root) / "samples.png").stat().st_size > 1000
 
 
+@pytest.mark.long
 def test_two_workers_write_the_same_bytes(reference, tmp_path: Path) -> None:
     spec, root = reference
     generation.generate(spec, tmp_path, workers=2, progress=False)
@@ -194,6 +195,7 @@ def test_datamodule_serves_padded_masked_batches(condition: Condition, tmp_path:
     assert dm.split_paths()[TEST_GENERALIZATION_V2].parent.name == "tests"
 
 
+@pytest.mark.long
 def test_the_data_layer_reads_datasets_without_starting_the_simulator(condition: Condition, tmp_path: Path) -> None:
     """eval.py, the DataModule and the model read finished datasets in a process that never
     imports SAPIEN (nor picks a Vulkan driver: the spec names the renderer of its pixels)."""

@@ -135,6 +135,7 @@ def test_overlapped_rendering_records_the_same_bytes(env: TabletopEnv, controlle
         env.final_pixels()
 
 
+@pytest.mark.long
 def test_a_world_dropped_while_its_picture_is_drawn_waits_for_it() -> None:
     """An overlapped env left mid-episode frees its world with a picture in flight: that
     crashed the renderer (segfault) until the world waited for it. In a fresh process, so a
@@ -174,6 +175,7 @@ def test_unknown_names_fail_at_once_with_the_valid_ones() -> None:
         action_for("dropped")
 
 
+@pytest.mark.long
 def test_two_workers_in_a_parallel_env() -> None:
     make = functools.partial(TabletopEnv, SMALL_WORLD, [("pushed left", "yellow", "banana")], False, 40, 0)
     penv = ParallelEnv(2, make, mp_start_method="spawn")

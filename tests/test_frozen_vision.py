@@ -70,6 +70,7 @@ def split_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return generate(spec, tmp_path_factory.mktemp("data"), progress=False)
 
 
+@pytest.mark.long
 def test_efficientnet_lite0_is_imagenets_and_loads_offline() -> None:
     """The packaged weights, mapped onto timm's network, recognise a photo: no hub, no random net."""
     model = load_efficientnet_lite0()
@@ -89,6 +90,7 @@ def test_efficientnet_lite0_is_imagenets_and_loads_offline() -> None:
     (["stride16"], ["grid", "max"], [3, 4], 112 * 13),
     (["stride32"], "grid", [2, 3], 320 * 6),
 ])
+@pytest.mark.long
 def test_efficientnet_read_outs_have_the_sizes_the_fusion_expects(layers: list[str], pool: str | list[str], grid: list[int],
                                                                    size: int) -> None:
     backbone = lite0(layers=layers, pool=pool, grid=grid)
@@ -186,6 +188,7 @@ def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backb
     assert set(open_split(split_dir).keys()) == SPLIT_KEYS  # the split itself is never written
 
 
+@pytest.mark.long
 def test_interrupted_cache_resumes_to_the_same_features(tmp_path: Path, split_dir: Path,
                                                         backbone: EfficientNetLite0Features) -> None:
     other = lite0(pool="max")  # its own cache folder

@@ -296,6 +296,7 @@ def test_table_refuses_other_grids_and_repeated_seeds(fabricated: Path, tmp_path
         build_table([fabricated, again])
 
 
+@pytest.mark.long
 def test_findings_are_judged_pair_by_pair_with_welch_tests(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Each finding's pairs (conditions that differ in its knob only) get Welch's test over the
     seeds: a large consistent rise agrees with the study, a consistent fall contradicts it, a
@@ -361,6 +362,7 @@ def stored(clone: Path) -> dict[str, Path]:
     return {e: clone / "experiments/results/small" / e / "seed_0/results.json" for e in EXPERIMENTS}
 
 
+@pytest.mark.long
 def test_two_condition_sweep_runs_into_the_table_and_skips_finished_runs(in_clone: Path) -> None:
     train_cli(*SWEEP, "logger=csv")
     runs, copies = outputs(in_clone), stored(in_clone)
@@ -390,6 +392,7 @@ def test_two_condition_sweep_runs_into_the_table_and_skips_finished_runs(in_clon
         assert not (runs[e] / "csv").exists() and not (runs[e] / "checkpoints").exists()  # no training
 
 
+@pytest.mark.long
 def test_finish_wandb_ends_the_active_run(tmp_path: Path) -> None:
     import wandb
 

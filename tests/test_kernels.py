@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from helpers import ROOT
@@ -34,6 +35,7 @@ def _feature_caches(data_dir: Path) -> dict[str, bytes]:
     return {str(f.relative_to(data_dir)): f.read_bytes() for f in sorted(data_dir.rglob("features/*/episodes/*.memmap"))}
 
 
+@pytest.mark.long
 def test_the_switches_set_by_hand_change_no_feature_byte_and_no_weight_bit(tmp_path: Path) -> None:
     pinned = _train(tmp_path / "pinned", tmp_path / "data")
     by_hand_data = tmp_path / "by_hand_data"
@@ -51,6 +53,7 @@ def test_the_switches_set_by_hand_change_no_feature_byte_and_no_weight_bit(tmp_p
     assert pinned["metrics"] == by_hand["metrics"]
 
 
+@pytest.mark.long
 def test_the_opt_out_keeps_the_cpus_own_kernels_and_says_so(tmp_path: Path) -> None:
     probe = ("import mmlang, json, torch\nfrom mmlang.kernels import record\n"
              "print(json.dumps({**record(), 'best': torch.backends.cpu.get_cpu_capability()}))")

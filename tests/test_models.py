@@ -225,6 +225,7 @@ def test_training_step_uses_the_curriculum_in_input_and_target() -> None:
 # --------------------------------------------------------------------------- language modes
 
 
+@pytest.mark.long
 def test_free_running_never_reads_the_target_words() -> None:
     model = small_model().eval()
     batch = synthetic_data(8)
@@ -319,6 +320,7 @@ def test_custom_core_plugs_in_through_config(monkeypatch: pytest.MonkeyPatch) ->
     assert any(not torch.equal(a, b) for a, b in zip(before, model.core.parameters()))
 
 
+@pytest.mark.long
 def test_tiny_training_learns_the_sentences(seed: int = 0) -> None:
     """A real Lightning run on learnable synthetic interactions; then named test sets."""
     L.seed_everything(seed, verbose=False)

@@ -33,6 +33,7 @@ def fabricated_split(episodes: int, frames: int, generator: torch.Generator) -> 
     return features, {LENGTH: torch.full((episodes,), frames), INTERACTION: words}
 
 
+@pytest.mark.long
 def test_probe_reads_what_the_features_encode_and_nothing_else() -> None:
     generator = torch.Generator().manual_seed(0)
     train = sample_frames(*fabricated_split(60, 6, generator), every=2)

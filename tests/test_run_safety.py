@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -24,6 +25,7 @@ from mmlang.data.storage import DatasetError
 from mmlang.training import ConfigError, run
 
 
+@pytest.mark.long
 def test_a_relative_run_folder_is_under_the_project_root_from_any_folder(tmp_path: Path, data_dir: Path) -> None:
     """From another folder, ``hydra.run.dir=outputs/<x>`` writes <project>/outputs/<x>, as the
     log says, so the README's resume command works wherever it is typed."""
@@ -76,6 +78,7 @@ def test_a_disk_too_small_for_the_whole_run_is_refused_before_the_first_episode(
     assert not (tmp_path / "data").exists()
 
 
+@pytest.mark.long
 def test_a_checkpoint_that_does_not_fit_the_disk_leaves_the_previous_one_whole(tmp_path: Path) -> None:
     """A file-size limit (RLIMIT_FSIZE, SIGXFSZ ignored as a full disk sends none) fails the
     write of a real checkpoint for real: a message naming the file, the previous checkpoint
@@ -95,6 +98,7 @@ def test_a_checkpoint_that_does_not_fit_the_disk_leaves_the_previous_one_whole(t
     assert path.read_bytes() == before and sorted(p.name for p in path.parent.iterdir()) == ["last.ckpt"]
 
 
+@pytest.mark.long
 def test_ctrl_c_in_generation_ends_with_one_line_and_the_same_command_resumes(tmp_path: Path) -> None:
     """Ctrl-C reaches the whole process group (the command and its two generation workers), as
     from a terminal: one line says how many episodes are kept where, exit status 130, no
@@ -122,22 +126,42 @@ def test_ctrl_c_in_generation_ends_with_one_line_and_the_same_command_resumes(tm
     killed = start_and_wait_for_episodes(kept + 1)
     killed.kill()
     killed.communicate(timeout=60)
-    assert _group_ends(killed.pid, within=2), "generation workers outlived kill -9 of the command"
+    assert _group_ends(killed.pid, within=2, only=_is_generation_worker), "generation workers outlived kill -9 of the command"
+    assert _group_ends(killed.pid, within=10), "multiprocessing's helpers outlived kill -9 of the command"
     again = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "resuming" in again.stdout + again.stderr and _episodes_on_disk(tmp_path / "data") == 100
 
 
-def _group_ends(group: int, within: float) -> bool:
-    """Whether every process of the process group ``group`` ends within ``within`` seconds."""
+def _group_ends(group: int, within: float, only: Callable[[str], bool] = lambda cmdline: True) -> bool:
+    """Whether every process of the process group ``group`` (whose command line passes ``only``)
+    ends within ``within`` seconds."""
     deadline = time.monotonic() + within
     while time.monotonic() < deadline:
-        try:
-            os.killpg(group, 0)
-        except ProcessLookupError:
+        if not [cmdline for cmdline in _group_members(group) if only(cmdline)]:
             return True
         time.sleep(0.1)
     return False
+
+
+def _group_members(group: int) -> list[str]:
+    """The command lines of the live (not zombie) processes of process group ``group``."""
+    members = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmdline = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, IndexError):
+            continue  # ended while being read
+        if int(fields[2]) == group and fields[0] != "Z":
+            members.append(cmdline)
+    return members
+
+
+def _is_generation_worker(cmdline: str) -> bool:
+    """A pool worker (spawned by multiprocessing), not its resource tracker, which only unlinks
+    leftover semaphores once its parent is gone."""
+    return "multiprocessing.spawn" in cmdline and "resource_tracker" not in cmdline
 
 
 def _episodes_on_disk(root: Path) -> int:

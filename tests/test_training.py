@@ -37,6 +37,7 @@ def vgg16_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("experiment", [None, *EXPERIMENTS])
 def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None, tmp_path: Path, data_dir: Path,
                                                          vgg16_file: Path) -> None:
@@ -56,6 +57,7 @@ def test_every_experiment_composes_and_runs_fast_dev_run(experiment: str | None,
             results["config"]["model"]["encoders"]["joints"] is None
 
 
+@pytest.mark.long
 def test_repeats_of_a_real_run_are_summarized(tmp_path: Path, data_dir: Path) -> None:
     """Two seeds of one experiment, as train.py writes them, are repeats; their mean is the
     mean of their results."""
@@ -68,6 +70,7 @@ def test_repeats_of_a_real_run_are_summarized(tmp_path: Path, data_dir: Path) ->
     assert spread.n == 2 and spread.mean == pytest.approx(sum(accs) / 2)
 
 
+@pytest.mark.long
 def test_tiny_real_training_learns(tmp_path: Path, data_dir: Path) -> None:
     """A few dozen episodes, a few epochs: the loss falls and the constant test set (whose
     interactions are trained) is described far above chance."""
@@ -87,6 +90,7 @@ def test_tiny_real_training_learns(tmp_path: Path, data_dir: Path) -> None:
     assert (tmp_path / "figures" / "sentence_accuracy.png").exists()
 
 
+@pytest.mark.long
 def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     first = compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=1")
     run(first)
@@ -102,6 +106,7 @@ def test_resume_from_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     assert results["epochs_trained"] == 2 and results["evaluated_checkpoint"] is None
 
 
+@pytest.mark.long
 def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, data_dir: Path) -> None:
     """results.json names the git commit (and whether the tree was dirty), the library
     versions, the renderer of the pixels, the machine, the day, and the wall time of every
@@ -139,6 +144,7 @@ def test_bad_configs_fail_before_any_data_work(override: str, message: str, tmp_
     assert not (tmp_path / "data").exists()
 
 
+@pytest.mark.long
 def test_a_run_killed_mid_epoch_resumes_to_the_same_results(tmp_path: Path, data_dir: Path) -> None:
     """kill -9 in the middle of epoch 4, after the plateau scheduler has cut the learning rate
     (patience 1), the same command again in the same run dir: it says it resumes, continues from
@@ -191,6 +197,7 @@ def _assert_same(a: object, b: object, where: str) -> None:
         assert a == b, f"{where}: {a!r} != {b!r}"
 
 
+@pytest.mark.long
 def test_last_checkpoint_is_the_last_epoch_whatever_the_metric_did(tmp_path: Path, data_dir: Path) -> None:
     """last.ckpt follows the epochs, not the monitored metric; no last-v1.ckpt beside it."""
     run(compose_run(tmp_path, data_dir, "experiment=tiny", "trainer.max_epochs=3"))
@@ -212,6 +219,7 @@ def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory, data_dir: Path) ->
     (["ckpt_path={ckpt}", "model.core.hidden_size=64"], "add model.core.hidden_size=256"),
     (["ckpt_path={ckpt}", "~model.encoders.joints"], "model.encoders.joints="),
 ])
+@pytest.mark.long
 def test_eval_refuses_a_missing_or_unfitting_checkpoint_before_any_data_work(
         overrides: list[str], message: str, tmp_path: Path, tiny_checkpoint: Path) -> None:
     cfg = compose_run(tmp_path, tmp_path / "data", "experiment=tiny",
@@ -230,6 +238,7 @@ def test_paths_are_anchored_at_the_project_root_from_any_folder(tmp_path: Path, 
     assert cfg.hydra.run.dir == str(ROOT / "outputs" / "grid" / "small" / "v1_c6_o4_a4" / "seed_0")
 
 
+@pytest.mark.long
 def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_dir: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
     """The README's example: subclasses outside mmlang, picked by a config _target_."""
@@ -246,6 +255,7 @@ def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_d
     assert code in readme  # the README shows the file that this test trains with
 
 
+@pytest.mark.long
 def test_eval_entry_point_evaluates_a_checkpoint(tmp_path: Path, data_dir: Path) -> None:
     train_cfg = compose_run(tmp_path / "train", data_dir, "experiment=tiny", "trainer.max_epochs=1")
     run(train_cfg)

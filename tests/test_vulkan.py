@@ -60,6 +60,7 @@ def test_acceptance_is_checked_by_sapien_and_cached(tmp_path: Path, icds: dict[s
         assert sapien_accepts(real[0], cache)
 
 
+@pytest.mark.long
 def test_driver_noise_never_reaches_the_terminal() -> None:
     """A fresh process that renders prints nothing on stderr but mmlang's own log lines."""
     code = ("from mmlang.sim.tabletop import Tabletop; from mmlang.sim.world import WorldConfig, CameraConfig;"

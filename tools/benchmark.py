@@ -5,6 +5,7 @@
     python tools/benchmark.py training --episodes 64 --epochs 10
     python tools/benchmark.py profile --size 128x72 --episodes 40
     python tools/benchmark.py kernels --size 128x72 --episodes 12 --epochs 40
+    python tools/benchmark.py backbone --size 128x72 --episodes 13     # pip install -e '.[bench]'
 
 generation: recorded interactions (physics, IK, rendering), rendering in step and overlapped
     with the next frame's simulation, vs a render-only loop of the same scene at the same size
@@ -25,7 +26,14 @@ kernels: what mmlang's CPU kernel pin (mmlang/kernels.py) costs: the default fro
     on batches of 32 of its cached-feature size), pinned, native and pinned on one thread, each
     in fresh processes (the switches act before torch loads), alternated in two rounds; and
     whether native kernels or one thread give the pinned run's bytes.
-Results are printed as a markdown table and appended to outputs/benchmarks.jsonl.
+backbone: the default frozen backbone's read-out in PyTorch eager, torch.compile, ONNX Runtime and
+    OpenVINO (fp32) on the same frames, alternated: frames/s against eager and against a ceiling
+    (its FLOPs per frame over the cores' matrix-product peak, measured with native kernels),
+    set-up time, how far each one's fp16 features lie from eager's and their digest (run it again
+    with MMLANG_NATIVE_KERNELS=1 to see which runtimes the kernel pin reaches).
+Results are printed as a markdown table and appended to outputs/benchmarks.jsonl; --record FILE
+also writes one with its provenance (the files under docs/benchmarks/ that docs/performance.md
+quotes, checked by tests/test_docs.py).
 """
 
 from __future__ import annotations
@@ -260,23 +268,29 @@ def bench_training(episodes: int, epochs: int = 10) -> dict:
     return result
 
 
+def default_model() -> torch.nn.Module:
+    """The default experiment's model, as ``train.py`` builds it (without its LR schedule)."""
+    from hydra import compose, initialize_config_dir
+    from hydra.utils import instantiate
+
+    with initialize_config_dir(str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+        model_cfg = compose("train").model
+    return instantiate(model_cfg, _convert_="all", scheduler=None)
+
+
 def kernels_child(size: tuple[int, int], frames: int, steps: int) -> dict:
     """One kernel setting's measurement (``kernels``' child process): backbone frames/s and
     training steps/s of the default model, with digests of the features and trained weights."""
     import hashlib
 
-    from hydra import compose, initialize_config_dir
-    from hydra.utils import instantiate
     from tensordict import TensorDict
 
     from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS
     from mmlang.kernels import record
     from mmlang.language import VOCABULARY
 
-    with initialize_config_dir(str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
-        model_cfg = compose("train").model
     torch.manual_seed(0)
-    model = instantiate(model_cfg, _convert_="all", scheduler=None)
+    model = default_model()
     (key, extractor), = model.cached_features().items()
     generator = torch.Generator().manual_seed(0)
     pixels = torch.randint(0, 256, (frames, size[1], size[0], 3), dtype=torch.uint8, generator=generator)
@@ -343,12 +357,188 @@ def bench_kernels(size: tuple[int, int], episodes: int, steps: int) -> dict:
     return result
 
 
+class _ReadOut(torch.nn.Module):
+    """A frozen backbone's ``read_out`` as a module, for ``torch.compile`` and ONNX export."""
+
+    def __init__(self, backbone: torch.nn.Module) -> None:
+        super().__init__()
+        self.backbone = backbone
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.backbone.read_out(images)
+
+
+def _runtimes(read_out: _ReadOut, example: torch.Tensor, threads: int, folder: Path) -> dict:
+    """name -> (callable on a chunk of network input, set-up seconds): PyTorch eager,
+    torch.compile, and the ONNX model in ONNX Runtime and OpenVINO (fp32, this many threads)."""
+    try:
+        import onnxruntime
+        import openvino
+    except ImportError as error:
+        raise SystemExit(f"backbone: {error.name} is missing; install the benchmark extras: "
+                         "pip install -e '.[bench]'") from error
+    runtimes = {"eager": (read_out, 0.0)}
+    import torch._inductor.config as inductor_config
+
+    # A cold compile, timed as such; a cached one made under other kernels can crash here.
+    inductor_config.force_disable_caches = True
+    start = time.perf_counter()
+    compiled = torch.compile(read_out, dynamic=False)
+    compiled(example)
+    runtimes["torch_compile"] = (compiled, time.perf_counter() - start)
+    start = time.perf_counter()
+    onnx_path = folder / "read_out.onnx"
+    torch.onnx.export(read_out, (example,), str(onnx_path), input_names=["images"], output_names=["features"])
+    export_seconds = time.perf_counter() - start
+    start = time.perf_counter()
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads, options.inter_op_num_threads = threads, 1
+    session = onnxruntime.InferenceSession(str(onnx_path), options, providers=["CPUExecutionProvider"])
+    runtimes["onnxruntime"] = (lambda x: torch.from_numpy(session.run(None, {"images": x.numpy()})[0]),
+                               export_seconds + time.perf_counter() - start)
+    start = time.perf_counter()
+    request = openvino.Core().compile_model(str(onnx_path), "CPU", {
+        "INFERENCE_PRECISION_HINT": "f32", "INFERENCE_NUM_THREADS": threads, "PERFORMANCE_HINT": "LATENCY"})
+    runtimes["openvino"] = (lambda x: torch.from_numpy(request(x.numpy())[0].copy()),
+                            export_seconds + time.perf_counter() - start)
+    return runtimes
+
+
+def peak_flops(seconds: float = 2.0) -> float:
+    """The cores' measured fp32 peak: FLOP/s of a 1024x1024 matrix product, repeated."""
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    a @ b
+    count, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        a @ b
+        count += 1
+    return 2 * 1024**3 * count / (time.perf_counter() - start)
+
+
+def native_peak_flops() -> float:
+    """``peak_flops`` with the CPU's native kernels (a fresh process with the pin's opt-out): the
+    cores' own fp32 peak, the ceiling for any runtime whatever kernels it picks."""
+    import subprocess
+    import sys
+
+    from mmlang.kernels import OPT_OUT, PINNED
+
+    env = {**{k: v for k, v in os.environ.items() if k not in PINNED}, OPT_OUT: "1"}
+    done = subprocess.run([sys.executable, __file__, "peak-child"], env=env, capture_output=True, text=True, check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+def bench_backbone(size: tuple[int, int], episodes: int) -> dict:
+    """The default frozen backbone's read-out (network + pooling, after the shared crop, normalising
+    and resizing) in each runtime of ``_runtimes`` on the same frames, alternated over two rounds;
+    frames/s, the ratio to eager, and how far each one's fp16 features are from eager's. The
+    ceiling: the read-out's FLOPs per frame over ``native_peak_flops``."""
+    import hashlib
+
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from mmlang import kernels
+
+    torch.manual_seed(0)
+    (_, backbone), = default_model().cached_features().items()
+    chunk = backbone.chunk_size
+    frames = max(chunk, episodes * 40 // chunk * chunk)  # whole chunks: one compiled shape
+    generator = torch.Generator().manual_seed(0)
+    pixels = torch.randint(0, 256, (frames, size[1], size[0], 3), dtype=torch.uint8, generator=generator)
+    start = time.perf_counter()
+    chunks = [backbone.images(part) for part in pixels.split(chunk)]
+    preprocess_fps = frames / (time.perf_counter() - start)
+    read_out = _ReadOut(backbone).eval()
+    with FlopCounterMode(display=False) as counter:
+        read_out(chunks[0])
+    flops_per_frame = counter.get_total_flops() / chunk
+    peak = native_peak_flops()
+    threads = torch.get_num_threads()
+    result: dict = {"benchmark": "backbone", "size": f"{size[0]}x{size[1]}", "frames": frames,
+                    "network_input": "x".join(str(v) for v in chunks[0].shape[1:]),
+                    "gflops_per_frame": flops_per_frame / 1e9, "native_peak_gflops": peak / 1e9,
+                    "ceiling_frames_per_s": peak / flops_per_frame, "preprocess_frames_per_s": preprocess_fps}
+    with tempfile.TemporaryDirectory() as folder, torch.no_grad():
+        runtimes = _runtimes(read_out, chunks[0], threads, Path(folder))
+        seconds = {name: 0.0 for name in runtimes}
+        features = {}
+        for _ in range(2):
+            for name, (run, _setup) in runtimes.items():
+                run(chunks[0])
+                start = time.perf_counter()
+                features[name] = torch.cat([run(part) for part in chunks]).half()
+                seconds[name] += time.perf_counter() - start
+    eager = features["eager"].float()
+    for name, (_run, setup) in runtimes.items():
+        fps = 2 * frames / seconds[name]
+        difference = (features[name].float() - eager).abs()
+        result.update({f"{name}_frames_per_s": fps, f"{name}_over_eager": fps * seconds["eager"] / (2 * frames),
+                       f"{name}_of_ceiling": fps / result["ceiling_frames_per_s"], f"{name}_setup_s": setup,
+                       f"{name}_max_abs_difference": difference.max().item(),
+                       f"{name}_max_relative_difference": (difference.max() / eager.abs().max()).item(),
+                       f"{name}_share_of_values_differing": (difference > 0).float().mean().item(),
+                       f"{name}_features_digest": hashlib.blake2b(features[name].numpy().tobytes(), digest_size=8).hexdigest()})
+    result["kernels"] = kernels.identity()
+    return result
+
+
+def _measured_on(record: dict) -> str:
+    """A recorded result's commit, day, machine and load, as the tables' caption says them."""
+    from mmlang.provenance import machine_label
+
+    origin = record["provenance"]
+    identity = origin["machine"]["cpu_identity"]
+    dirty = " (with uncommitted changes)" if origin.get("dirty") else ""
+    return (f"commit {origin['commit'][:7]}{dirty}, {origin['date']}, {machine_label(origin['machine'])} "
+            f"(family {identity['family']}, model {identity['model']}), {record['threads']} threads, {record['load']}")
+
+
+def kernels_table(record: dict) -> str:
+    """The markdown table docs/performance.md shows for a ``kernels --record`` file."""
+    same = {True: "same bytes", False: "differ"}
+    rows = [f"Measured at {_measured_on(record)}:", "",
+            "| | ATen capability | threads | backbone frames/s | training steps/s | features as pinned | weights as pinned |",
+            "|---|---|---|---|---|---|---|"]
+    for name, label, threads in (("pinned", "pinned (default)", record["threads"]),
+                                 ("native", "native (`MMLANG_NATIVE_KERNELS=1`)", record["threads"]),
+                                 ("pinned_1_thread", "pinned, `OMP_NUM_THREADS=1`", 1)):
+        kind = name.removeprefix("pinned_") if name != "pinned" else None
+        same_cells = ("", "") if kind is None else (same[record[f"same_features_{kind}"]], same[record[f"same_weights_{kind}"]])
+        rows.append(f"| {label} | {record[name + '_capability']} | {threads} | {record[name + '_backbone_frames_per_s']:.0f} | "
+                    f"{record[name + '_train_steps_per_s']:.1f} | {same_cells[0]} | {same_cells[1]} |")
+    rows.append(f"| pinned / native | | | {record['pinned_over_native_backbone_frames_per_s']:.2f} | "
+                f"{record['pinned_over_native_train_steps_per_s']:.2f} | | |")
+    return "\n".join(rows)
+
+
+def backbone_table(pinned: dict, native: dict) -> str:
+    """The markdown table docs/performance.md shows for two ``backbone --record`` files: run as
+    mmlang runs (kernels pinned) and with ``MMLANG_NATIVE_KERNELS=1``."""
+    rows = [f"Pinned: {_measured_on(pinned)}; native: {_measured_on(native)}. The read-out: "
+            f"{pinned['gflops_per_frame']:.3f} GFLOP a frame ({pinned['network_input']} network input); "
+            f"ceiling {pinned['ceiling_frames_per_s']:.0f} frames/s (the cores' fp32 matrix-product peak, "
+            f"{pinned['native_peak_gflops']:.0f} GFLOP/s, over it); the shared crop, normalising and resizing: "
+            f"{pinned['preprocess_frames_per_s']:.0f} frames/s.", "",
+            "| runtime | frames/s (pinned) | / eager | / ceiling | set-up s | max abs difference from eager (fp16) | "
+            "values differing | native kernels change its bytes |",
+            "|---|---|---|---|---|---|---|---|"]
+    for name in ("eager", "torch_compile", "onnxruntime", "openvino"):
+        moved = "yes" if pinned[f"{name}_features_digest"] != native[f"{name}_features_digest"] else "no"
+        rows.append(f"| {name} | {pinned[name + '_frames_per_s']:.0f} | {pinned[name + '_over_eager']:.2f} | "
+                    f"{pinned[name + '_of_ceiling']:.2f} | {pinned[name + '_setup_s']:.0f} | "
+                    f"{pinned[name + '_max_abs_difference']:.2g} | {100 * pinned[name + '_share_of_values_differing']:.2f} % | {moved} |")
+    return "\n".join(rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child"))
+    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--epochs", type=int, default=10, help="training: epochs (Lightning's start-up is amortized over them)")
+    parser.add_argument("--record", type=Path, help="also write the result with its provenance (commit, machine, day) "
+                        "to this JSON file, e.g. docs/benchmarks/kernels.json, the file docs/performance.md quotes")
+    parser.add_argument("--load", default="nothing else running", help="what else ran on the machine, for the record")
     args = parser.parse_args()
     if args.benchmark == "generation":
         result = bench_generation(args.size, args.episodes)
@@ -359,14 +549,24 @@ def main() -> None:
     elif args.benchmark == "kernels-child":
         print(json.dumps(kernels_child(args.size, args.episodes * 40, args.epochs)))
         return
+    elif args.benchmark == "peak-child":
+        print(peak_flops())
+        return
     elif args.benchmark == "kernels":
         result = bench_kernels(args.size, args.episodes, args.epochs)
+    elif args.benchmark == "backbone":
+        result = bench_backbone(args.size, args.episodes)
     else:
         result = bench_training(args.episodes, args.epochs)
     result["threads"] = torch.get_num_threads()
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     with RESULTS.open("a") as f:
         f.write(json.dumps(result) + "\n")
+    if args.record:
+        from mmlang.files import write_json_atomic
+        from mmlang.provenance import provenance
+
+        write_json_atomic(args.record, {**result, "load": args.load, "provenance": provenance([])})
     print("| " + " | ".join(result) + " |")
     print("|" + "---|" * len(result))
     print("| " + " | ".join(f"{v:.3g}" if isinstance(v, float) else str(v) for v in result.values()) + " |")

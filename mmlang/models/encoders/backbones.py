@@ -220,10 +220,9 @@ class FrozenBackbone(nn.Module, ABC):
         return torch.cat([pooled[p]() for p in self.pools], dim=1)
 
     @torch.no_grad()
-    def feature_maps(self, pixels: Tensor) -> dict[str, Tensor]:
-        """``[..., H, W, 3]`` uint8 frames -> ``{layer: [N, C, h, w]}`` (N frames; at least ``layers``): the
-        maps the features pool, of the frames cropped, normalised and enlarged; for analysis
-        (``forward`` reads them ``chunk_size`` frames at a time)."""
+    def images(self, pixels: Tensor) -> Tensor:
+        """``[..., H, W, 3]`` uint8 frames -> ``[N, 3, h, w]`` network input: cropped, normalised
+        and enlarged as the read-out says."""
         self._network.to(pixels.device)
         if self.crop is not None:
             height, width = pixels.shape[-3:-1]
@@ -232,14 +231,23 @@ class FrozenBackbone(nn.Module, ABC):
         images = frames_to_images(pixels, self.mean, self.std)
         if self.input_scale != 1.0:
             images = F.interpolate(images, scale_factor=self.input_scale, mode="bilinear", align_corners=False)
-        return self._maps(images)
+        return images
+
+    @torch.no_grad()
+    def feature_maps(self, pixels: Tensor) -> dict[str, Tensor]:
+        """``[..., H, W, 3]`` uint8 frames -> ``{layer: [N, C, h, w]}`` (N frames; at least ``layers``): the
+        maps the features pool; for analysis."""
+        return self._maps(self.images(pixels))
+
+    def read_out(self, images: Tensor) -> Tensor:
+        """Network input (``images``) -> ``[N, feature_size]``: the network's maps at ``layers``,
+        pooled. The part an inference runtime could take over (``tools/benchmark.py backbone``)."""
+        maps = self._maps(images)
+        return torch.cat([self._pool(maps[layer]) for layer in self.layers], dim=1)
 
     @torch.no_grad()
     def forward(self, pixels: Tensor) -> Tensor:
-        out = []
-        for chunk in pixels.reshape(-1, *pixels.shape[-3:]).split(self.chunk_size):
-            maps = self.feature_maps(chunk)
-            out.append(torch.cat([self._pool(maps[layer]) for layer in self.layers], dim=1))
+        out = [self.read_out(self.images(chunk)) for chunk in pixels.reshape(-1, *pixels.shape[-3:]).split(self.chunk_size)]
         return torch.cat(out).reshape(*pixels.shape[:-3], self.feature_size)
 
 
