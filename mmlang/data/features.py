@@ -27,6 +27,7 @@ from mmlang.data.storage import (
     DatasetError,
     allocate_arrays,
     check_space,
+    ctrl_c_flag,
     interrupted_at,
     make_once,
     open_arrays,
@@ -112,9 +113,11 @@ def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, fra
     lengths = split[LENGTH]
     per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
     with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=desc, unit="frame", disable=not progress,
-              dynamic_ncols=True) as bar:
+              dynamic_ncols=True) as bar, ctrl_c_flag() as stop:
         try:
             for start in range(0, len(todo), per_batch):
+                if stop.is_set():
+                    raise KeyboardInterrupt
                 episodes = todo[start:start + per_batch]
                 frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
                 features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)

@@ -39,6 +39,7 @@ from mmlang.data.storage import (
     SplitSpec,
     allocate,
     check_space,
+    ctrl_c_flag,
     interrupted_at,
     load_split,
     make_once,
@@ -176,7 +177,7 @@ def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: A
               disable=not progress, dynamic_ncols=True) as bar, contextlib.ExitStack() as stack:
         if pool is None and tasks:
             pool = stack.enter_context(worker_pool(workers))
-        stop = stack.enter_context(_ctrl_c_flag())
+        stop = stack.enter_context(ctrl_c_flag())
         results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
         try:
             for _ in _until(stop, results, len(tasks)):
@@ -185,22 +186,6 @@ def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: A
             bar.close()
             raise interrupted_at(path, int(open_split(path)[DONE].sum()), len(plan), f"generating {spec.split}") from None
     _finish(spec, path, plan, time.perf_counter() - start, workers)
-
-
-@contextlib.contextmanager
-def _ctrl_c_flag() -> Iterator[threading.Event]:
-    """An event that Ctrl-C sets, in place of the KeyboardInterrupt Python raises wherever the
-    main thread is: raised inside a finalizer (the garbage collector runs often here) it would be
-    printed and ignored, and generation would go on. Off the main thread: Python's own handling."""
-    stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
-        yield stop
-        return
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
-    try:
-        yield stop
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _until(stop: threading.Event, results: Iterator[Any], count: int) -> Iterator[Any]:

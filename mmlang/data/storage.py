@@ -19,7 +19,9 @@ import json
 import logging
 import os
 import shutil
+import signal
 import socket
+import threading
 import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -79,6 +81,24 @@ def interrupted_at(path: Path, done: int, total: int, what: str) -> WorkInterrup
     """The interruption of ``what`` at ``path`` with ``done`` of ``total`` episodes kept."""
     return WorkInterrupted(f"{what}: {done} of {total} episodes are on disk in {path}; run the same command again "
                            "to resume from there")
+
+
+@contextlib.contextmanager
+def ctrl_c_flag() -> Iterator[threading.Event]:
+    """An event that Ctrl-C sets while long work runs (generation, feature caching), which its
+    loop reads between episodes, in place of the KeyboardInterrupt Python raises wherever the
+    main thread is: raised inside a finalizer (the garbage collector runs often there) that one is
+    printed and ignored, and the work would go on. Off the main thread: Python's own handling."""
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
 
 
 @dataclass(frozen=True)
