@@ -3,6 +3,7 @@
 defaults:
   - _self_
   - data: v1_c6_o4_a4
+  - leave_out: study
   - scale: small
   - paths: default
   - hydra: default

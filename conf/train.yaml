@@ -5,6 +5,8 @@
 defaults:
   - _self_
   - data: v1_c6_o4_a4
+  # leave_out=<name>: which interactions are held out (conf/leave_out/; the study's by default)
+  - leave_out: study
   - scale: small
   - model: fusion
   - trainer: default

@@ -34,3 +34,14 @@ def _analysis_dir(run: str | None, otherwise: str) -> str:
 # ``${mmlang.analysis_dir:${analysis.run},<otherwise>}`` in conf/analyze.yaml: a finished run's
 # analysis goes to its own folder under experiments/analysis/ (mmlang.analysis.runs).
 OmegaConf.register_new_resolver("mmlang.analysis_dir", _analysis_dir, replace=True)
+
+
+def _leave_out(kind: str, seed: int, *, _root_) -> list:
+    from mmlang.data.leave_outs import drawn_for_config
+
+    return drawn_for_config(kind, seed, _root_=_root_)
+
+
+# ``${mmlang.leave_out:held_out,<seed>}`` in conf/leave_out/drawn.yaml: a leave-out drawn for the
+# run's condition (mmlang.data.leave_outs), written out in full in the run's resolved config.
+OmegaConf.register_new_resolver("mmlang.leave_out", _leave_out, replace=True)

@@ -4,6 +4,7 @@ only a few."""
 
 from __future__ import annotations
 
+import json
 import os
 import runpy
 import signal
@@ -17,6 +18,8 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
+
+from mmlang.training import resolved_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -39,6 +42,28 @@ def compose_run(output_dir: Path, data_dir: Path, *overrides: str, config_name: 
         cfg.paths.output_dir = str(output_dir)
         cfg.paths.data_dir = str(data_dir)
     return cfg
+
+
+SET_OFFSETS = {"train_final": 0.3, "val_final": 0.2, "test_constant_v1": 0.1, "test_generalization_v1": 0.0,
+               "test_constant_v2": -0.1, "test_generalization_v2": -0.2}
+SIZES = {"train_final": 480, "val_final": 60}
+
+
+def fabricate_run(root: Path, experiment: str, seed: int, accuracy: float, *overrides: str) -> Path:
+    """A results.json as a grid run writes it: the real resolved config of the grid experiment,
+    fabricated metrics (each set ``accuracy`` + its offset; per held-out interaction k/4; on the
+    generalization sets the action slot ``accuracy``, colour 1, object ``accuracy`` / 2)."""
+    out = root / experiment / f"seed_{seed}"
+    cfg = compose_run(out, Path("data"), f"experiment=grid/{experiment}", "grid=small", f"seed={seed}", *overrides)
+    interactions = {"interaction_acc/" + " ".join(i).replace(" ", "_"): k / 4
+                    for k, i in enumerate(cfg.data.condition.held_out)}
+    interactions |= {"slot_acc/action": accuracy, "slot_acc/colour": 1.0, "slot_acc/object": accuracy / 2}
+    metrics = {s: {"free_running": {"sentence_acc": accuracy + offset, "n_sentences": SIZES.get(s, 40),
+                                    **(interactions if "generalization" in s else {})}}
+               for s, offset in SET_OFFSETS.items()}
+    out.mkdir(parents=True)
+    (out / "results.json").write_text(json.dumps({"metrics": metrics, "config": resolved_config(cfg)}))
+    return out
 
 
 def config_arguments(node: str, *overrides: str, without: Sequence[str] = ()) -> dict[str, Any]:

@@ -55,7 +55,7 @@ TEST_APPEARANCES = {("yellow", "banana"), ("white", "football"), ("brown", "bott
 
 @pytest.fixture(scope="module")
 def data_configs() -> dict:
-    return {name: composed(f"+data={name}", "+scale=study", config_name=None).data for name in STUDY_CONDITIONS}
+    return {name: composed(f"+data={name}", "+leave_out=study", "+scale=study", config_name=None).data for name in STUDY_CONDITIONS}
 
 
 @pytest.fixture(scope="module")
@@ -141,10 +141,10 @@ def test_every_shipped_condition_composes_and_instantiates(data_configs, conditi
 
 
 def test_small_scale_overrides_sizes_only():
-    data = composed("+data=v1_c6_o4_a4", "+scale=small", config_name=None).data
+    data = composed("+data=v1_c6_o4_a4", "+leave_out=study", "+scale=small", config_name=None).data
     assert dict(data.episodes) == {"train": 480, "val": 60, "test": 250}
     assert dict(data.image) == {"width": 128, "height": 72}
-    assert instantiate(data.condition) == instantiate(composed("+data=v1_c6_o4_a4", config_name=None).data.condition)
+    assert instantiate(data.condition) == instantiate(composed("+data=v1_c6_o4_a4", "+leave_out=study", config_name=None).data.condition)
 
 
 def test_colour_tables_and_actions(conditions):

@@ -28,7 +28,8 @@ def condition() -> Condition:
     return Condition(
         name="tiny_v2", actions=["pushed left", "pushed right", "picked up"], visible_objects=2,
         colours={"banana": ["yellow"], "football": ["white"], "bottle": ["brown"], "ring": ["red", "blue"]},
-        held_out=[["pushed left", "yellow", "banana"]], constant=[["pushed right", "white", "football"]],
+        held_out=[["pushed left", "yellow", "banana"], ["pushed left", "white", "football"]],
+        constant=[["pushed right", "yellow", "banana"], ["pushed right", "white", "football"]],
     )
 
 
@@ -48,8 +49,8 @@ def _same(a, b) -> bool:
 def test_generated_split_is_complete_balanced_and_leak_free(reference, condition: Condition) -> None:
     spec, root = reference
     td = load_split(spec, root)
-    held_out = torch.tensor([WORD_ID[w] for w in ("pushed left", "yellow", "banana")])
-    assert not (td["interaction"] == held_out).all(dim=1).any()
+    for words in condition.held_out:
+        assert not (td["interaction"] == torch.tensor([WORD_ID[w] for w in words])).all(dim=1).any()
     assert td["done"].all() and (td["length"] > 15).all()
     assert (td["mask"].sum(1) == td["length"]).all()
     assert (td["distractor"][:, 1] != 0).all()  # V2: every episode has a distractor
@@ -189,8 +190,8 @@ def test_datamodule_serves_padded_masked_batches(condition: Condition, tmp_path:
     names = dm.test_set_names
     assert names == ["train_final", "val_final", TEST_GENERALIZATION_V2] and len(dm.test_dataloader()) == 3
     test_batch = next(iter(dm.test_dataloader()[2]))
-    held_out = torch.tensor([WORD_ID[w] for w in ("pushed left", "yellow", "banana")])
-    assert (test_batch["interaction"] == held_out).all()
+    held_out = {tuple(WORD_ID[w] for w in words) for words in condition.held_out}
+    assert {tuple(i) for i in test_batch["interaction"].tolist()} <= held_out
     # the shared test set lives outside the condition's folder, for every condition to reuse
     assert dm.split_paths()[TEST_GENERALIZATION_V2].parent.name == "tests"
 

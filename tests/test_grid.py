@@ -24,7 +24,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
-from helpers import CONF, ROOT, compose_run, composed, run_cli
+from helpers import CONF, ROOT, compose_run, composed, fabricate_run, run_cli
 from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING_CURVE_CONDITIONS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
@@ -171,28 +171,6 @@ def test_runs_recorded_before_a_setting_moved_into_the_yaml_are_still_the_same_r
 
 
 # --------------------------------------------------------------------------- the table
-
-SET_OFFSETS = {"train_final": 0.3, "val_final": 0.2, "test_constant_v1": 0.1, "test_generalization_v1": 0.0,
-               "test_constant_v2": -0.1, "test_generalization_v2": -0.2}
-SIZES = {"train_final": 480, "val_final": 60}
-
-
-def fabricate_run(root: Path, experiment: str, seed: int, accuracy: float, *overrides: str) -> Path:
-    """A results.json as a grid run writes it: the real resolved config of the grid experiment,
-    fabricated metrics (each set ``accuracy`` + its offset; per held-out interaction k/4; on the
-    generalization sets the action slot ``accuracy``, colour 1, object ``accuracy`` / 2)."""
-    out = root / experiment / f"seed_{seed}"
-    cfg = compose_run(out, Path("data"), f"experiment=grid/{experiment}", "grid=small", f"seed={seed}", *overrides)
-    interactions = {"interaction_acc/" + " ".join(i).replace(" ", "_"): k / 4
-                    for k, i in enumerate(cfg.data.condition.held_out)}
-    interactions |= {"slot_acc/action": accuracy, "slot_acc/colour": 1.0, "slot_acc/object": accuracy / 2}
-    metrics = {s: {"free_running": {"sentence_acc": accuracy + offset, "n_sentences": SIZES.get(s, 40),
-                                    **(interactions if "generalization" in s else {})}}
-               for s, offset in SET_OFFSETS.items()}
-    out.mkdir(parents=True)
-    (out / "results.json").write_text(json.dumps({"metrics": metrics, "config": resolved_config(cfg)}))
-    return out
-
 
 @pytest.fixture(scope="module")
 def fabricated(tmp_path_factory: pytest.TempPathFactory) -> Path:

@@ -35,6 +35,14 @@ runs beside the small grid's; also writes the large scale's own study table and 
     python tools/make_table.py experiments/results/large --beside experiments/results/small \
         --out experiments/tables/large
 
+The grid on other leave-outs (mmlang.reporting.leave_outs: generalization per leave-out, the spread
+a leave-out causes beside the seeds', and each finding pair tested over the leave-outs), from
+grid=leave_outs's runs beside grid=small's (the study's leave-out), with --draws the data-seed
+study's spreads beside them:
+
+    python tools/make_table.py experiments/results/small --leave-outs experiments/results/small_leave_outs \
+        --draws experiments/results/small_data_seeds --out experiments/tables/small_leave_outs
+
 Where a test accuracy's spread comes from (mmlang.reporting.variance: test draw, training seed,
 data seed), from grid=data_seeds's runs:
 
@@ -48,6 +56,7 @@ import argparse
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.leave_outs import build_leave_out_study
 from mmlang.reporting.scales import build_scale_comparison
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_tuning_table
@@ -65,6 +74,10 @@ def main() -> None:
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
     parser.add_argument("--beside", nargs="+", metavar="FOLDER",
                         help="a smaller scale's runs of the same conditions: add the two scales side by side")
+    parser.add_argument("--leave-outs", nargs="+", metavar="FOLDER",
+                        help="grid=leave_outs's runs: the grid judged across leave-outs, RUNS being the study's")
+    parser.add_argument("--draws", nargs="+", metavar="FOLDER",
+                        help="with --leave-outs: grid=data_seeds's runs, whose data-seed and test-draw spreads are shown")
     report = parser.add_mutually_exclusive_group()
     report.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
@@ -79,6 +92,15 @@ def main() -> None:
         parser.error(f"--beside compares sentence accuracy (its findings are claims about it), not --metric {args.metric}")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
+    if args.draws and not args.leave_outs:
+        parser.error("--draws needs --leave-outs: its spreads are shown beside the leave-outs'")
+    if args.leave_outs:
+        if args.learning_curve or args.variance or args.architectures or args.beside or args.metric != "sentence_acc":
+            parser.error("--leave-outs is its own report of sentence accuracy; drop the other report options")
+        study = build_leave_out_study(args.runs, args.leave_outs, build_variance_study(args.draws) if args.draws else None)
+        print(study.markdown())
+        print(" -> " + ", ".join(map(str, study.write(args.out))))
+        return
     if args.learning_curve or args.variance:
         report = build_learning_curve(args.runs) if args.learning_curve else build_variance_study(args.runs)
         written = report.write(args.out)

@@ -24,7 +24,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, WORD_ID, Appearance, Interaction
+from mmlang.language import ACTION_WORDS, COLOUR_WORDS, OBJECT_WORDS, SLOTS, WORD_ID, Appearance, Interaction
 from mmlang.seeding import stable_hash
 
 #: Actions a condition may use: every action word except "dropped", which the vocabulary has
@@ -108,6 +108,7 @@ class Condition:
             )
         if not self.training_combinations():
             raise ValueError(f"{where}: no training combinations left; every allowed interaction is held out")
+        self._check_leave_out(where)
         if self.visible_objects == 2:
             _require_two_appearances(self.appearances(), f"{where} (visible_objects=2): the colour table")
 
@@ -142,6 +143,31 @@ class Condition:
                 continue
             raise ValueError(f"{where}: {label} interaction {i.sentence!r}: {problem}")
         return tuple(sorted(checked, key=_by_ids))
+
+    def _check_leave_out(self, where: str) -> None:
+        """The rules that make the held-out and constant sets a test of composition (besides
+        each being allowed and the two disjoint): every word of a held-out interaction is still
+        trained, so a failure is one of combining, not of a word never seen; and the constant
+        set shows the held-out objects in the same colours, each as often, so the two test sets
+        differ only in whether their combinations were trained."""
+        trained = self.training_combinations()
+        untrained = dict.fromkeys(f"the {kind} {word!r}" for i in self.held_out
+                                  for slot, (kind, word) in enumerate(zip(SLOTS, i))
+                                  if all(t[slot] != word for t in trained))
+        if untrained:
+            raise ValueError(
+                f"{where}: no training combination is left with {', '.join(untrained)} once "
+                f"{', '.join(h.sentence for h in self.held_out)} are held out (rule: every word of a held-out "
+                "interaction still occurs in training); hold out fewer interactions with it")
+        if self.held_out and self.constant:
+            held, constant = (Counter(i.appearance for i in items) for items in (self.held_out, self.constant))
+            if held != constant:
+                shown = {kind: ", ".join(f"{c} {o}" + (f" x{n}" if n > 1 else "") for (c, o), n in sorted(counts.items()))
+                         for kind, counts in (("held out", held), ("constant", constant))}
+                raise ValueError(
+                    f"{where}: the constant interactions must show the held-out objects in their colours, each as "
+                    f"often (rule: the test sets are balanced, twins but for being trained): held out "
+                    f"{shown['held out']}; constant {shown['constant']}")
 
     def appearances(self) -> list[Appearance]:
         """Every (colour, object) the colour table allows: the V2 training distractor pool."""

@@ -3,6 +3,7 @@ four shared test sets, generated on first use and served as padded, masked batch
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
@@ -12,12 +13,14 @@ import torch
 from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset, RandomSampler, Sampler
 
-from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition, test_draw_name
+from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition, plan_split, test_draw_name
 from mmlang.data.features import INFO_FILE, FeatureExtractor, cache_bytes, cache_directory, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SPEC_FILE, SplitSpec, load_split, rendered_by, require_pixels, world_from_config
 from mmlang.files import anchored
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH, PIXELS
+
+log = logging.getLogger(__name__)
 
 
 class EpisodeDataset(Dataset):
@@ -179,6 +182,13 @@ class StudyDataModule(L.LightningDataModule):
                              f"training split's {episodes['train']} (data.episodes.train)")
         self.train_first = train_first
         self.features = dict(features or {})
+        trained = {s.interaction for s in plan_split(condition, TRAIN, train_first or episodes["train"], seed)}
+        untrained = [i.sentence for i in condition.constant if i not in trained]
+        if untrained:
+            log.warning("the constant interactions %s are not among the %d training episodes of %s, which has %d "
+                        "training combinations: the constant test sets then test untrained combinations too",
+                        ", ".join(untrained), train_first or episodes["train"], condition.name,
+                        len(condition.training_combinations()))
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"]}
 

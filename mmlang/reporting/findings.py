@@ -68,9 +68,14 @@ class Pair:
 
     @property
     def verdict(self) -> str:
-        if self.test is None or self.test[1] >= SIGNIFICANCE:
-            return UNDECIDED
-        return AGREES if self.test[0] > 0 else CONTRADICTS
+        return verdict_of(self.test)
+
+
+def verdict_of(test: tuple[float, float] | None) -> str:
+    """A test's ``(after - before, p)`` read against the study's claim that after is higher."""
+    if test is None or test[1] >= SIGNIFICANCE:
+        return UNDECIDED
+    return AGREES if test[0] > 0 else CONTRADICTS
 
 
 def judge(table: StudyTable, findings: tuple[Finding, ...] = FINDINGS) -> list[Pair]:

@@ -15,6 +15,7 @@ from typing import Any
 
 from scipy import stats
 
+from mmlang.data.leave_outs import GRID_LEAVE_OUTS, STUDY
 from mmlang.files import read_json
 from mmlang.visualize import accuracy_bars
 
@@ -29,7 +30,8 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 #: setting from a Python default into the YAML does not orphan finished runs.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None, "data.renderer": None,
-                             "data.train_first": None, "data.test_seed": None, "data.more_test_seeds": []}
+                             "data.train_first": None, "data.test_seed": None, "data.more_test_seeds": [],
+                             "leave_out": {"name": STUDY, **GRID_LEAVE_OUTS[STUDY]}}
 #: The rule a difference between two sets of runs is judged by: Welch's two-sided p below this.
 SIGNIFICANCE = 0.05
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a results.json

@@ -252,7 +252,11 @@ def build_table(paths: Iterable[str | Path], metric: str = "sentence_acc") -> St
     """The table of every run under ``paths``; refuses runs of different grids (another scale,
     model or schedule), runs of conditions outside the study, and a seed given twice."""
     files = result_files(paths)
-    runs = load_runs(files)
+    return table_of(files, load_runs(files), metric)
+
+
+def table_of(files: list[Path], runs: list[dict[str, Any]], metric: str = "sentence_acc") -> StudyTable:
+    """The table of ``runs`` (read from ``files``), refused as ``build_table`` says."""
     for file, run in zip(files[1:], runs[1:]):
         differ = differing_keys(runs[0], run, CONDITION_KEYS)
         if differ:

@@ -1,6 +1,4 @@
-# Shared by every study condition: the factory, the study's test interactions and the seed.
-# Held-out interactions are never in a training or validation set; the constant ones (their
-# opposite pushes) are in every training set. Both decide the four shared test sets.
+# Shared by every study condition: the factory, the leave-out's test interactions and the seed.
 _target_: mmlang.data.datamodule.StudyDataModule
 # Dataset seed (not the training seed): every run of a condition sees the same episodes.
 seed: 0
@@ -32,13 +30,8 @@ renderer: null
 generation_workers: 2
 condition:
   _target_: mmlang.data.conditions.Condition
-  held_out:
-    - [pushed left, yellow, banana]
-    - [pushed left, white, football]
-    - [pushed right, brown, bottle]
-    - [pushed right, red, ring]
-  constant:
-    - [pushed right, yellow, banana]
-    - [pushed right, white, football]
-    - [pushed left, brown, bottle]
-    - [pushed left, red, ring]
+  # The leave-out (conf/leave_out/, leave_out=<name>; the study's by default): held-out
+  # interactions are never in a training or validation set, the constant ones (the same objects
+  # and colours with a trained action) are in every training set. Both decide the test sets.
+  held_out: ${leave_out.held_out}
+  constant: ${leave_out.constant}

@@ -1,0 +1,228 @@
+"""Leave-outs as a variable of the study: the six grid-wide ones valid on every condition and
+sharing their test sets, drawn ones valid per condition, the rules refused before any data, the
+held-out interactions absent from generated training arrays, and model choice kept off the test
+leave-outs."""
+
+from __future__ import annotations
+
+import statistics
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from hydra.utils import instantiate
+from scipy import stats
+
+from helpers import compose_run, composed, fabricate_run, run_cli
+from mmlang.data import generate as generation
+from mmlang.data.conditions import (
+    STUDY_CONDITIONS,
+    TEST_GENERALIZATION_V1,
+    TEST_SPLITS,
+    TRAIN,
+    TRAINING_SPLITS,
+    VAL,
+    Condition,
+)
+from mmlang.data.leave_outs import (
+    DEV,
+    DEV_GRID_LEAVE_OUTS,
+    FIRST_TEST_DRAW,
+    GRID_LEAVE_OUTS,
+    STUDY,
+    TEST,
+    TEST_APPEARANCES,
+    ProtocolError,
+    dev_generalization,
+    drawn,
+    leave_out_of,
+    role,
+)
+from mmlang.data.storage import SplitSpec, load_split, world_from_config
+from mmlang.language import Interaction
+from mmlang.reporting.findings import AGREES
+from mmlang.reporting.leave_outs import HOLDS, STUDY_ONLY, build_leave_out_study
+from mmlang.reporting.repeats import differing_keys
+from mmlang.training import ConfigError, resolved_config, run
+
+TINY_WORLD = world_from_config(32, 18)
+#: The study's held-out interactions, as the paper lists them.
+STUDY_HELD_OUT = {Interaction("pushed left", "yellow", "banana"), Interaction("pushed left", "white", "football"),
+                  Interaction("pushed right", "brown", "bottle"), Interaction("pushed right", "red", "ring")}
+
+
+def condition_of(experiment: str, *overrides: str) -> Condition:
+    return instantiate(composed(f"experiment=grid/{experiment}", *overrides).data.condition)
+
+
+def test_six_grid_wide_leave_outs_the_study_s_among_them_each_pushes_of_the_four_test_objects():
+    patterns = set()
+    for name, sets in GRID_LEAVE_OUTS.items():
+        held_out = [Interaction.of(i) for i in sets["held_out"]]
+        assert sorted(i.appearance for i in held_out) == sorted(TEST_APPEARANCES)
+        assert Counter(i.action for i in held_out) == {"pushed left": 2, "pushed right": 2}
+        assert {Interaction.of(i) for i in sets["constant"]} == {
+            Interaction("pushed right" if i.action == "pushed left" else "pushed left", i.colour, i.obj) for i in held_out}
+        patterns.add(frozenset(held_out))
+    assert len(patterns) == 6 and frozenset(STUDY_HELD_OUT) in patterns
+    assert {role(n) for n in DEV_GRID_LEAVE_OUTS} == {DEV}
+    assert [n for n in GRID_LEAVE_OUTS if role(n) == TEST] == [STUDY, "left_banana_bottle", "left_football_ring",
+                                                               "left_bottle_ring"]
+
+
+@pytest.mark.parametrize("leave_out", list(GRID_LEAVE_OUTS))
+def test_a_grid_wide_leave_out_is_valid_on_all_20_conditions_which_share_its_test_sets(leave_out: str):
+    digests: dict[str, set[str]] = {split: set() for split in TEST_SPLITS}
+    for name in STUDY_CONDITIONS:
+        c = condition_of(name, f"leave_out={leave_out}")
+        assert sorted(map(list, c.held_out)) == sorted(GRID_LEAVE_OUTS[leave_out]["held_out"])
+        assert sorted(map(list, c.constant)) == sorted(GRID_LEAVE_OUTS[leave_out]["constant"])
+        for split in TEST_SPLITS:
+            digests[split].add(SplitSpec(c, split, 4, 0, TINY_WORLD, renderer="lavapipe vulkan 1").digest)
+    assert all(len(d) == 1 for d in digests.values())
+
+
+def test_the_leave_out_is_in_every_dataset_s_content_address_and_the_study_s_addresses_are_unchanged():
+    study, other = condition_of("v1_c1_o4_a4"), condition_of("v1_c1_o4_a4", "leave_out=left_bottle_ring")
+    assert set(study.held_out) == STUDY_HELD_OUT
+    for split in (*TRAINING_SPLITS, *TEST_SPLITS):
+        a, b = (SplitSpec(c, split, 4, 0, TINY_WORLD, renderer="lavapipe vulkan 1").digest for c in (study, other))
+        assert a != b
+    # the default config's condition is the one the study's explicit lists built before leave-outs existed
+    explicit = Condition(**{**study.to_dict(), "held_out": [list(i) for i in STUDY_HELD_OUT],
+                            "constant": [list(i) for i in study.constant]})
+    assert SplitSpec(study, TRAIN, 4, renderer="x").digest == SplitSpec(explicit, TRAIN, 4, renderer="x").digest
+
+
+def test_a_run_records_its_leave_out_and_older_runs_read_as_the_study_s(tmp_path: Path):
+    config = resolved_config(compose_run(tmp_path, tmp_path, "experiment=grid/v1_c1_o4_a4", "leave_out=drawn",
+                                         "leave_out.seed=101"))
+    assert config["leave_out"]["name"] == "drawn_101"
+    assert config["data"]["condition"]["held_out"] == config["leave_out"]["held_out"]  # written out in full
+    assert leave_out_of({"config": config}) == "drawn_101"
+    old = {"config": {k: v for k, v in config.items() if k != "leave_out"}, "metrics": {}}
+    old["config"]["data"] = {**config["data"], "condition": {**config["data"]["condition"],
+                                                             "held_out": GRID_LEAVE_OUTS[STUDY]["held_out"]}}
+    assert leave_out_of(old) == STUDY
+    # a grid run finished before leave-outs were configurable is still the default config's run
+    now = resolved_config(compose_run(tmp_path, tmp_path, "experiment=grid/v1_c1_o4_a4"))
+    before = {"config": {k: v for k, v in now.items() if k != "leave_out"}}
+    assert differing_keys(before, {"config": now}) == []
+
+
+@pytest.mark.parametrize("experiment", ["v1_c1_o4_a4", "v1_c6_o4_a4", "v2_c6_o9_notx_a4", "v1_c1_o9_x_a2"])
+def test_drawn_leave_outs_are_valid_seeded_and_use_the_condition_s_actions_and_colours(experiment: str):
+    base = condition_of(experiment)
+    seen_actions, seen_colours = set(), set()
+    for seed in (*range(12), *range(FIRST_TEST_DRAW, FIRST_TEST_DRAW + 12)):
+        c = condition_of(experiment, "leave_out=drawn", f"leave_out.seed={seed}")  # valid: built without error
+        assert sorted(i.obj for i in c.held_out) == sorted(o for _, o in TEST_APPEARANCES)
+        assert drawn(base.actions, base.colours, seed) == drawn(base.actions, base.colours, seed)
+        seen_actions |= {i.action for i in c.held_out}
+        seen_colours |= {i.colour for i in c.held_out}
+        assert role(f"drawn_{seed}") == (DEV if seed < FIRST_TEST_DRAW else TEST)
+    assert seen_actions == set(base.actions)  # pick-ups and put-downs under A4
+    if experiment.split("_")[1] == "c6":
+        assert len(seen_colours) > 4  # colours other than the C1 ones under C6
+    else:
+        assert seen_colours == {c for c, _ in TEST_APPEARANCES}
+
+
+@pytest.mark.parametrize(("held_out", "constant", "message"), [
+    # every action of the yellow banana held out: no training episode shows a banana
+    ([["pushed left", "yellow", "banana"], ["pushed right", "yellow", "banana"], ["picked up", "yellow", "banana"],
+      ["put down", "yellow", "banana"]], [["pushed left", "red", "ring"]],
+     r"no training combination is left with the colour 'yellow', the object 'banana'.*rule: every word of a held-out"),
+    ([["pushed left", "yellow", "banana"]], [["pushed right", "white", "football"]],
+     r"constant interactions must show the held-out objects in their colours.*held out yellow banana; "
+     r"constant white football"),
+    ([["pushed left", "yellow", "banana"]], [["pushed left", "yellow", "banana"]], "also held out"),
+    ([["pushed left", "green", "banana"]], [["pushed right", "green", "banana"]], "'banana' cannot be 'green'"),
+])  # fmt: skip
+def test_an_invalid_leave_out_is_refused_before_any_data_naming_the_rule(held_out, constant, message, tmp_path: Path):
+    def listed(items):
+        return "[" + ",".join("[" + ",".join(i) + "]" for i in items) + "]"
+
+    cfg = compose_run(tmp_path / "run", tmp_path / "data", "experiment=tiny", "data=v1_c1_o4_a4",
+                      f"leave_out.held_out={listed(held_out)}", f"leave_out.constant={listed(constant)}")
+    with pytest.raises(ConfigError, match=message):
+        run(cfg)
+    assert not (tmp_path / "data").exists()
+
+
+def _generated(condition: Condition, split: str, n: int, root: Path) -> set[Interaction]:
+    spec = SplitSpec(condition, split, n, seed=0, world=TINY_WORLD)
+    generation.generate(spec, root, workers=1, progress=False)
+    return {Interaction.of(i) for i in load_split(spec, root)["interaction"].tolist()}
+
+
+@pytest.mark.long
+def test_generated_training_arrays_hold_no_held_out_interaction_and_every_constant_one(tmp_path: Path):
+    """On raw arrays read back from disk: for each grid-wide leave-out (on V1-C1-O4-A2, whose
+    training combinations are exactly the constant ones) and two drawn ones (on V1-C1-O4-A4, one
+    dev and one test), train and val avoid the held-out interactions and train shows every
+    constant one; the generalization set shows only held-out ones."""
+    cases = [("v1_c1_o4_a2", (f"leave_out={name}",)) for name in GRID_LEAVE_OUTS]
+    cases += [("v1_c1_o4_a4", ("leave_out=drawn", f"leave_out.seed={seed}")) for seed in (1, FIRST_TEST_DRAW + 1)]
+    for experiment, overrides in cases:
+        c = condition_of(experiment, *overrides)
+        n = len(c.training_combinations())
+        trained = {split: _generated(c, split, n, tmp_path) for split in (TRAIN, VAL)}
+        assert not (trained[TRAIN] | trained[VAL]) & set(c.held_out), overrides
+        assert set(c.constant) <= trained[TRAIN], overrides
+        assert _generated(c, TEST_GENERALIZATION_V1, 4, tmp_path) == set(c.held_out), overrides
+
+
+def test_model_choice_reads_generalization_of_dev_leave_outs_only():
+    def result(name: str) -> dict:
+        config = {"leave_out": {"name": name}, "data": {"condition": {"visible_objects": 1}}}
+        return {"config": config, "metrics": {TEST_GENERALIZATION_V1: {"free_running": {"sentence_acc": 0.5}}}}
+
+    for name in (*DEV_GRID_LEAVE_OUTS, "drawn_0", f"drawn_{FIRST_TEST_DRAW - 1}"):
+        assert dev_generalization(result(name)) == 0.5
+    for name in (STUDY, "left_bottle_ring", f"drawn_{FIRST_TEST_DRAW}"):
+        with pytest.raises(ProtocolError, match=f"test leave-out '{name}'"):
+            dev_generalization(result(name))
+    with pytest.raises(ValueError, match="unknown leave-out 'drawn'"):
+        role("drawn")
+
+
+def test_the_grid_across_leave_outs_tests_each_finding_pair_over_the_leave_outs(tmp_path: Path) -> None:
+    """C1 -> C6 rises on every leave-out (holds across them); the joints help on the study's
+    leave-out only (its Welch test agrees, the paired test over leave-outs does not); make_table
+    writes the table with the leave-out as a column and the spread beside the seeds'."""
+    gains = {"study": 0.30, "left_banana_bottle": 0.25, "left_banana_ring": 0.35, "left_football_bottle": 0.28,
+             "left_football_ring": 0.32, "left_bottle_ring": 0.27}
+    joints = {"study": 0.2, "left_banana_bottle": -0.2, "left_banana_ring": 0.1, "left_football_bottle": -0.1,
+              "left_football_ring": 0.2, "left_bottle_ring": -0.25}
+    for name in GRID_LEAVE_OUTS:
+        root = tmp_path / ("study" if name == STUDY else f"others/{name}")
+        for seed in range(3) if name == STUDY else (0,):
+            noise = 0.01 * seed
+            fabricate_run(root, "v1_c1_o4_a2", seed, 0.3 + noise, f"leave_out={name}")
+            fabricate_run(root, "v1_c6_o4_a2", seed, 0.3 + gains[name] + noise, f"leave_out={name}")
+            fabricate_run(root, "nojoints_v1_c1_o4_a2", seed, 0.3 - joints[name] + noise, f"leave_out={name}")
+    study = build_leave_out_study([tmp_path / "study"], [tmp_path / "others"])
+    pairs = {p.title.split(" ", 1)[0]: p for p in study.pairs}
+    assert set(pairs) == {"3.", "5."}
+    colours, with_joints = pairs["3."], pairs["5."]
+    assert colours.differences == pytest.approx(gains)
+    assert colours.test == pytest.approx((statistics.fmean(gains.values()),
+                                          stats.ttest_1samp(list(gains.values()), 0).pvalue))
+    assert colours.reading == HOLDS
+    assert with_joints.study_verdict == AGREES and with_joints.reading == STUDY_ONLY
+    assert study.at_seed(("v1_c1_o4_a2", True)) == pytest.approx({n: 0.3 for n in GRID_LEAVE_OUTS})
+    spreads = study.spreads()
+    assert spreads["leave-out"][1] == pytest.approx(statistics.stdev(0.3 + g for g in gains.values()))
+    assert spreads["training seed"] == pytest.approx([0.01] * 3)
+
+    run_cli("tools/make_table.py", str(tmp_path / "study"), "--leave-outs", str(tmp_path / "others"),
+            "--out", str(tmp_path / "table"))
+    written = (tmp_path / "table" / "leave_outs.md").read_text()
+    assert "| V1 C6 O4 A2 | 60.0 (61.0 ± 1.0, n=3) | 55.0 | 65.0 | 58.0 | 62.0 | 57.0 | 59.5 ± 3.6 (n=6) | 3.6 | 1.0 |" in written
+    assert "| 3. colour overlap raises it (C1 -> C6) | 1 | 1 | 0 | 0 | 0 |" in written
+    assert (tmp_path / "table" / "generalization_leave_outs.png").is_file()
+    with pytest.raises(ValueError, match="no run on the study's leave-out"):
+        build_leave_out_study([tmp_path / "others" / "left_banana_ring"], [tmp_path / "others" / "left_bottle_ring"])
+    with pytest.raises(ValueError, match="are both .*'left_bottle_ring', 'v1_c1_o4_a2', False, 0.*pass each run once"):
+        build_leave_out_study([tmp_path / "study"], [tmp_path / "others", tmp_path / "others" / "left_bottle_ring"])
