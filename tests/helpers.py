@@ -15,6 +15,12 @@ from typing import Any
 
 import lightning as L
 from hydra import compose, initialize_config_dir
+from hydra._internal.callbacks import Callbacks
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.plugins import Plugins
+from hydra.types import HydraContext, RunMode
 from hydra.core.hydra_config import HydraConfig
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -42,6 +48,21 @@ def compose_run(output_dir: Path, data_dir: Path, *overrides: str, config_name: 
         cfg.paths.output_dir = str(output_dir)
         cfg.paths.data_dir = str(data_dir)
     return cfg
+
+
+def swept_jobs(*overrides: str) -> list[list[str]]:
+    """The jobs Hydra's sweeper makes of a multirun with ``overrides``, through its own path:
+    the sweeper instantiated from the config (which resolves ``${mmlang.sweep:...}``), its
+    params and the command line parsed and expanded; nothing is launched."""
+    with initialize_config_dir(str(CONF), version_base="1.3"):
+        hydra = GlobalHydra.instance().hydra
+        cfg = hydra.compose_config("train", list(overrides), run_mode=RunMode.MULTIRUN, with_log_configuration=False)
+        sweeper = Plugins.instance().instantiate_sweeper(
+            hydra_context=HydraContext(config_loader=hydra.config_loader, callbacks=Callbacks(cfg)),
+            task_function=lambda _: None, config=cfg)
+        parser = OverridesParser.create(config_loader=hydra.config_loader)
+        parsed = parser.parse_overrides([*sweeper._parse_config(), *cfg.hydra.overrides.task])
+        return [list(job) for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
 
 
 SET_OFFSETS = {"train_final": 0.3, "val_final": 0.2, "test_constant_v1": 0.1, "test_generalization_v1": 0.0,

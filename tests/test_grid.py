@@ -13,18 +13,11 @@ import shutil
 from pathlib import Path
 
 import pytest
-from hydra import initialize_config_dir
-from hydra._internal.callbacks import Callbacks
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-from hydra.core.global_hydra import GlobalHydra
-from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.core.plugins import Plugins
-from hydra.types import HydraContext, RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
-from helpers import CONF, ROOT, compose_run, composed, fabricate_run, run_cli
+from helpers import CONF, ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING_CURVE_CONDITIONS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
@@ -56,21 +49,6 @@ def test_grid_is_the_study_table_and_the_sweep_runs_all_of_it() -> None:
     assert sorted(e.strip() for e in sweep.experiment.split(",")) == sorted(f"grid/{g}" for g in GRID)
     assert [e.strip() for e in sweep.experiment.split(",")] == [f"grid/{g}" for g in GRID_EXPERIMENTS]
     assert sweep.seed == "0,1,2"
-
-
-def swept_jobs(*overrides: str) -> list[list[str]]:
-    """The jobs Hydra's sweeper makes of a multirun with ``overrides``, through its own path:
-    the sweeper instantiated from the config (which resolves ``${mmlang.sweep:...}``), its
-    params and the command line parsed and expanded; nothing is launched."""
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        hydra = GlobalHydra.instance().hydra
-        cfg = hydra.compose_config("train", list(overrides), run_mode=RunMode.MULTIRUN, with_log_configuration=False)
-        sweeper = Plugins.instance().instantiate_sweeper(
-            hydra_context=HydraContext(config_loader=hydra.config_loader, callbacks=Callbacks(cfg)),
-            task_function=lambda _: None, config=cfg)
-        parser = OverridesParser.create(config_loader=hydra.config_loader)
-        parsed = parser.parse_overrides([*sweeper._parse_config(), *cfg.hydra.overrides.task])
-        return [list(job) for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
 
 
 def test_hydra_s_sweeper_runs_the_naming_scheme_s_experiments() -> None:

@@ -13,9 +13,11 @@ import pytest
 from hydra.utils import instantiate
 from scipy import stats
 
-from helpers import compose_run, composed, fabricate_run, run_cli
+from helpers import ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from mmlang.data import generate as generation
 from mmlang.data.conditions import (
+    DEV_TUNING_CONDITIONS,
+    GRID_EXPERIMENTS,
     STUDY_CONDITIONS,
     TEST_GENERALIZATION_V1,
     TEST_SPLITS,
@@ -39,10 +41,12 @@ from mmlang.data.leave_outs import (
     role,
 )
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
+from mmlang.grid import GridRun
 from mmlang.language import Interaction
 from mmlang.reporting.findings import AGREES
 from mmlang.reporting.leave_outs import HOLDS, STUDY_ONLY, build_leave_out_study
 from mmlang.reporting.repeats import differing_keys
+from mmlang.reporting.tuning import build_dev_tuning_table
 from mmlang.training import ConfigError, resolved_config, run
 
 TINY_WORLD = world_from_config(32, 18)
@@ -226,3 +230,47 @@ def test_the_grid_across_leave_outs_tests_each_finding_pair_over_the_leave_outs(
         build_leave_out_study([tmp_path / "others" / "left_banana_ring"], [tmp_path / "others" / "left_bottle_ring"])
     with pytest.raises(ValueError, match="are both .*'left_bottle_ring', 'v1_c1_o4_a2', False, 0.*pass each run once"):
         build_leave_out_study([tmp_path / "study"], [tmp_path / "others", tmp_path / "others" / "left_bottle_ring"])
+
+
+def test_the_dev_tuning_keeps_the_rate_that_generalizes_on_dev_leave_outs_and_refuses_a_test_one(tmp_path: Path):
+    """Spatial attention generalizes best at 3e-3 on both dev leave-outs of both conditions
+    (though its validation, fabricated equal, cannot tell): 3e-3 is kept. A run on a test
+    leave-out among the trials stops the table with ProtocolError: no choice reads it."""
+    trials = tmp_path / "dev_tuning"
+    for lr, accuracy in ((3e-4, 0.2), (1e-3, 0.3), (3e-3, 0.5)):
+        for name in DEV_GRID_LEAVE_OUTS:
+            for experiment in DEV_TUNING_CONDITIONS:
+                fabricate_run(trials / f"lr_{lr}" / name, experiment, 0, accuracy, "comparison=dev_tuning",
+                              "arch=spatial_attention", f"model.optimizer.lr={lr}", f"leave_out={name}")
+    table = build_dev_tuning_table([trials])
+    assert table.score("spatial_attention", 3e-3) == pytest.approx(0.5 - 0.1)  # V2's generalization offset: -0.2
+    assert table.chosen("spatial_attention") == 3e-3
+    run_cli("tools/make_table.py", str(trials), "--dev-tuning", "--out", str(tmp_path / "table"))
+    assert "| spatial_attention | " in (tmp_path / "table" / "dev_tuning_table.md").read_text()
+
+    fabricate_run(trials / "test", "v1_c1_o4_a4", 0, 0.9, "comparison=dev_tuning", "arch=spatial_attention",
+                  "model.optimizer.lr=0.001", "leave_out=left_bottle_ring")
+    with pytest.raises(ProtocolError, match="test leave-out 'left_bottle_ring'"):
+        build_dev_tuning_table([trials])
+
+
+def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_leave_outs(tmp_path: Path):
+    """grid=leave_outs: the 30 experiments on the five other grid-wide leave-outs, condition-major;
+    comparison=dev_tuning reads dev leave-outs only, comparison=leave_outs test ones only; each
+    writes its runs to its own committed folder."""
+    others = [n for n in GRID_LEAVE_OUTS if n != STUDY]
+    assert swept_jobs("grid=leave_outs") == [[f"experiment=grid/{e}", "seed=0", f"leave_out={n}", "grid=leave_outs"]
+                                             for e in GRID_EXPERIMENTS for n in others]
+    dev = [dict(o.split("=", 1) for o in job) for job in swept_jobs("comparison=dev_tuning")]
+    assert len(dev) == 5 * len(DEV_TUNING_CONDITIONS) * 2 * 3
+    assert {j["leave_out"] for j in dev} == set(DEV_GRID_LEAVE_OUTS)
+    test = [dict(o.split("=", 1) for o in job) for job in swept_jobs("comparison=leave_outs")]
+    assert len(test) == 4 * 6 * 3 and {role(j["leave_out"]) for j in test} == {TEST}
+    for overrides, folder in ((("grid=leave_outs", "experiment=grid/v1_c1_o4_a4", "leave_out=left_bottle_ring"),
+                               "experiments/results/small_leave_outs/left_bottle_ring/v1_c1_o4_a4/seed_0"),
+                              (("comparison=dev_tuning", "arch=transformer", "experiment=grid/v2_c6_o4_a4",
+                                "leave_out=left_banana_ring", "model.optimizer.lr=3e-4"),
+                               "experiments/architectures/dev_tuning/small/transformer/lr_0.0003/left_banana_ring/"
+                               "v2_c6_o4_a4/seed_0")):
+        cfg = compose_run(tmp_path, tmp_path, *overrides)
+        assert GridRun.of(cfg).stored == ROOT / folder / "results.json"

@@ -28,6 +28,12 @@ grid=large's:
     python tools/make_table.py experiments/results/large_learning_curve experiments/results/large \
         --learning-curve --out experiments/tables/large
 
+The tuning redone by generalization on the dev leave-outs only (mmlang.reporting.tuning; a run on
+a test leave-out among RUNS is refused), from comparison=dev_tuning's runs:
+
+    python tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning \
+        --out experiments/architectures/tables/small
+
 Two scales side by side (mmlang.reporting.scales: per condition train, val, generalization and the
 fit gap at each scale, tested between them, and the findings judged at both), from grid=large's
 runs beside the small grid's; also writes the large scale's own study table and findings:
@@ -59,7 +65,7 @@ from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.leave_outs import build_leave_out_study
 from mmlang.reporting.scales import build_scale_comparison
 from mmlang.reporting.study_table import build_table
-from mmlang.reporting.tuning import build_tuning_table
+from mmlang.reporting.tuning import build_dev_tuning_table, build_tuning_table
 from mmlang.reporting.variance import build_variance_study
 
 
@@ -81,6 +87,8 @@ def main() -> None:
     report = parser.add_mutually_exclusive_group()
     report.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
+    report.add_argument("--dev-tuning", action="store_true",
+                        help="RUNS are comparison=dev_tuning's: the rate each architecture keeps by dev generalization")
     report.add_argument("--variance", action="store_true",
                         help="RUNS are grid=data_seeds's: split each test accuracy's spread into its sources")
     args = parser.parse_args()
@@ -100,6 +108,13 @@ def main() -> None:
         study = build_leave_out_study(args.runs, args.leave_outs, build_variance_study(args.draws) if args.draws else None)
         print(study.markdown())
         print(" -> " + ", ".join(map(str, study.write(args.out))))
+        return
+    if args.dev_tuning:
+        if args.architectures or args.beside or args.metric != "sentence_acc":
+            parser.error("--dev-tuning reads RUNS alone, by sentence accuracy")
+        tuning = build_dev_tuning_table(args.runs)
+        print(tuning.markdown())
+        print(" -> " + ", ".join(map(str, tuning.write(args.out))))
         return
     if args.learning_curve or args.variance:
         report = build_learning_curve(args.runs) if args.learning_curve else build_variance_study(args.runs)

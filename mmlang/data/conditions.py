@@ -390,6 +390,10 @@ COMPARISON_CONDITIONS: tuple[str, ...] = ("v1_c1_o4_a4", "v2_c6_o4_a4", "v1_c1_o
 #: validation accuracy is far from the ceiling for every architecture (on the four V1 ones most
 #: reach 92-100 %, so validation cannot tell trials apart there).
 TUNING_CONDITIONS: tuple[str, ...] = ("v2_c6_o4_a4", "v2_c1_o9_notx_a4")
+#: The conditions of the tuning on dev leave-outs (conf/comparison/dev_tuning.yaml), chosen by
+#: generalization: the two failures the comparison is about, composing (V1-C1-O4-A4) and binding
+#: the acted-on object under a distractor (V2-C6-O4-A4).
+DEV_TUNING_CONDITIONS: tuple[str, ...] = ("v1_c1_o4_a4", "v2_c6_o4_a4")
 #: The large scale's experiments (conf/grid/large.yaml: the study's episode counts): the
 #: findings that differ from the study at the small scale (more objects at C6, notX against X at
 #: C1-O9, the joints) and V2's overfitting, in sweep order (the default condition first).
@@ -400,7 +404,8 @@ LARGE_EXPERIMENTS: tuple[str, ...] = (*_LARGE_V1, *(NO_JOINTS_PREFIX + c for c i
 LEARNING_CURVE_CONDITIONS: tuple[str, ...] = ("v1_c6_o4_a4", "v2_c6_o4_a4", "v1_c1_o9_notx_a4")
 #: What ``${mmlang.sweep:<name>}`` lists (conf/grid/, conf/comparison/).
 SWEEPS: dict[str, tuple[str, ...]] = {"grid": GRID_EXPERIMENTS, "comparison": COMPARISON_CONDITIONS,
-                                      "tuning": TUNING_CONDITIONS, "large": LARGE_EXPERIMENTS,
+                                      "tuning": TUNING_CONDITIONS, "dev_tuning": DEV_TUNING_CONDITIONS,
+                                      "large": LARGE_EXPERIMENTS,
                                       "learning_curve": LEARNING_CURVE_CONDITIONS}
 
 

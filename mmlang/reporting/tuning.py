@@ -6,6 +6,9 @@ highest; on a tie, its YAML's. No test set is read here.
 
 The trial at the YAML's learning rate is the comparison's own seed-0 run (the grid's, for the
 LSTM); every other trial must equal it in config but for the learning rate.
+
+The tuning redone by generalization (``DevTuningTable``, conf/comparison/dev_tuning.yaml) reads
+the dev leave-outs' generalization sets only, through ``leave_outs.dev_generalization``.
 """
 
 from __future__ import annotations
@@ -16,12 +19,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from mmlang.data.conditions import TUNING_CONDITIONS, condition_label
+from mmlang.data.conditions import DEV_TUNING_CONDITIONS, TUNING_CONDITIONS, condition_label
+from mmlang.data.leave_outs import DEV_GRID_LEAVE_OUTS, dev_generalization, leave_out_of
 from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of, learning_rate
 from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import differing_keys, load_runs
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import MODE, result_files, uses_joints
+from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, uses_joints, visibility
 from mmlang.visualize import accuracy_heatmap
 
 #: The one setting the trials vary.
@@ -31,27 +36,42 @@ TRIAL_SEED = 0
 
 
 @dataclass(frozen=True)
-class TuningTable(TableAndFigure):
-    """Final validation sentence accuracy per (architecture, learning rate, condition)."""
+class RateChoice(TableAndFigure):
+    """A learning rate kept per architecture: the one whose mean accuracy over a fixed list of
+    trials is highest (the YAML's on a tie). ``values`` maps (architecture, rate, *trial) to an
+    accuracy; a subclass says what the trials and the accuracy are."""
 
-    table_file: ClassVar[str] = "tuning_table.md"
-    figure_file: ClassVar[str] = "tuning_validation.png"
-
-    val: dict[tuple[str, float, str], float]
-    val_episodes: tuple[int, ...]  # the validation sets' sizes seen
+    values: dict[tuple[Any, ...], float]
+    episodes: tuple[int, ...]  # the sizes of the sets the accuracies are measured on
     commits: Commits = field(default_factory=Commits)
+
+    #: The figure's title, before the trials.
+    title: ClassVar[str]
+    #: A rate's score before all its trials have run, in the figure.
+    incomplete: ClassVar[str]
+
+    @staticmethod
+    def trials() -> list[tuple[str, ...]]:
+        raise NotImplementedError
+
+    @staticmethod
+    def trial_label(trial: tuple[str, ...]) -> str:
+        raise NotImplementedError
+
+    def note(self, trials: str, sizes: str) -> str:
+        raise NotImplementedError
 
     @property
     def architectures(self) -> list[str]:
-        return sorted({a for a, _, _ in self.val}, key=lambda a: (a != BASELINE, a))
+        return sorted({key[0] for key in self.values}, key=lambda a: (a != BASELINE, a))
 
     @property
     def learning_rates(self) -> list[float]:
-        return sorted({lr for _, lr, _ in self.val})
+        return sorted({key[1] for key in self.values})
 
     def score(self, arch: str, lr: float) -> float | None:
-        """Mean validation accuracy over the tuning conditions; None until every one has run."""
-        values = [self.val.get((arch, lr, c)) for c in TUNING_CONDITIONS]
+        """Mean accuracy over the trials; None until every one has run."""
+        values = [self.values.get((arch, lr, *trial)) for trial in self.trials()]
         return None if None in values else sum(values) / len(values)
 
     def chosen(self, arch: str) -> float | None:
@@ -68,28 +88,46 @@ class TuningTable(TableAndFigure):
         for arch in self.architectures:
             cells = []
             for lr in self.learning_rates:
-                parts = [f"{100 * v:.1f}" if (v := self.val.get((arch, lr, c))) is not None else "–"
-                         for c in TUNING_CONDITIONS]
+                parts = [f"{100 * v:.1f}" if (v := self.values.get((arch, lr, *trial))) is not None else "–"
+                         for trial in self.trials()]
                 score = self.score(arch, lr)
                 cells.append(" / ".join(parts) + (f" → **{100 * score:.1f}**" if score is not None else ""))
             kept = self.chosen(arch)
             lines.append(f"| {arch} | " + " | ".join(cells) + f" | {'not all run' if kept is None else f'{kept:g}'} |")
-        labels = " / ".join(condition_label(c) for c in TUNING_CONDITIONS)
-        sizes = "/".join(map(str, self.val_episodes))
-        lines += ["", f"Cells: final validation sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes "
-                      f"per set) on {labels} → their mean, which picks the kept learning rate (the YAML's on a tie). "
-                      "No test set is read."]
+        trials = " / ".join(map(self.trial_label, self.trials()))
+        lines += ["", self.note(trials, "/".join(map(str, self.episodes)))]
         return "\n".join(lines) + "\n"
 
     def plot(self, path: str | Path) -> Path:
         values = [[self.score(a, lr) if self.score(a, lr) is not None else math.nan for lr in self.learning_rates]
                   for a in self.architectures]
-        texts = [[f"{100 * v:.1f}{' kept' if lr == self.chosen(a) else ''}" if not math.isnan(v) else "not run"
+        texts = [[f"{100 * v:.1f}{' kept' if lr == self.chosen(a) else ''}" if not math.isnan(v) else self.incomplete
                   for lr, v in zip(self.learning_rates, row)] for a, row in zip(self.architectures, values)]
         return accuracy_heatmap(path, self.architectures, [f"lr {lr:g}" for lr in self.learning_rates], values, texts,
-                                "tuning: mean validation sentence accuracy over " +
-                                ", ".join(condition_label(c) for c in TUNING_CONDITIONS))
+                                self.title + ", ".join(map(self.trial_label, self.trials())))
 
+
+@dataclass(frozen=True)
+class TuningTable(RateChoice):
+    """Final validation sentence accuracy per (architecture, learning rate, condition)."""
+
+    table_file: ClassVar[str] = "tuning_table.md"
+    figure_file: ClassVar[str] = "tuning_validation.png"
+    title: ClassVar[str] = "tuning: mean validation sentence accuracy over "
+    incomplete: ClassVar[str] = "not run"
+
+    @staticmethod
+    def trials() -> list[tuple[str, ...]]:
+        return [(c,) for c in TUNING_CONDITIONS]
+
+    @staticmethod
+    def trial_label(trial: tuple[str, ...]) -> str:
+        return condition_label(trial[0])
+
+    def note(self, trials: str, sizes: str) -> str:
+        return (f"Cells: final validation sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes "
+                f"per set) on {trials} → their mean, which picks the kept learning rate (the YAML's on a tie). "
+                "No test set is read.")
 
 
 def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Path]) -> TuningTable:
@@ -134,3 +172,66 @@ def build_tuning_table(trials: Iterable[str | Path], defaults: Iterable[str | Pa
             raise ValueError(f"{file} differs from {default_file} in {differ[:5]}; a trial may differ only in {TRIAL_KEY}")
         add(file, run)
     return TuningTable(val, tuple(sorted(sizes)), Commits.of(tabulated))
+
+
+@dataclass(frozen=True)
+class DevTuningTable(RateChoice):
+    """Generalization per (architecture, learning rate, condition, dev leave-out): the tuning
+    redone by what the comparison is about, on the dev leave-outs only (conf/comparison/dev_tuning.yaml)."""
+
+    table_file: ClassVar[str] = "dev_tuning_table.md"
+    figure_file: ClassVar[str] = "dev_tuning_generalization.png"
+    title: ClassVar[str] = "dev tuning: mean generalization over "
+    incomplete: ClassVar[str] = "not all run"
+
+    @staticmethod
+    def trials() -> list[tuple[str, ...]]:
+        """The (condition, dev leave-out) pairs every setting is scored on."""
+        return [(c, name) for c in DEV_TUNING_CONDITIONS for name in DEV_GRID_LEAVE_OUTS]
+
+    @staticmethod
+    def trial_label(trial: tuple[str, ...]) -> str:
+        return f"{condition_label(trial[0])} on {trial[1]}"
+
+    def note(self, trials: str, sizes: str) -> str:
+        return (f"Cells: generalization sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes per "
+                f"set) on {trials} → their mean, which picks the kept learning rate (the YAML's on a tie). Dev "
+                "leave-outs only: no test leave-out is read.")
+
+    def markdown(self) -> str:
+        provenance = self.commits.markdown()
+        return super().markdown() + (f"\n{provenance}" if provenance else "")
+
+
+def build_dev_tuning_table(trials: Iterable[str | Path]) -> DevTuningTable:
+    """The dev tuning's runs under ``trials``; each is read through
+    ``leave_outs.dev_generalization``, so a run on a test leave-out raises ``ProtocolError``.
+    Runs of other seeds or conditions are passed over; a trial run twice, and runs of one
+    architecture that differ in more than the learning rate, condition and leave-out, are refused."""
+    files = result_files(trials)
+    generalization: dict[tuple[str, float, str, str], float] = {}
+    seen: dict[tuple[str, float, str, str], Path] = {}
+    first_of: dict[str, tuple[Path, dict[str, Any]]] = {}
+    sizes: set[int] = set()
+    tabulated = []
+    for file, run in zip(files, load_runs(files)):
+        condition = run["config"]["data"]["condition"]["name"]
+        if run["config"]["seed"] != TRIAL_SEED or condition not in DEV_TUNING_CONDITIONS:
+            continue
+        value = dev_generalization(run)  # the protocol's one door: a test leave-out's run stops here
+        arch = architecture_of(run)
+        key = (arch, learning_rate(run), condition, leave_out_of(run))
+        if key in seen:
+            raise ValueError(f"{file} and {seen[key]} are both the trial {key}: pass each run once")
+        first_file, first = first_of.setdefault(arch, (file, run))
+        differ = differing_keys(first, run, (TRIAL_KEY, *CONDITION_KEYS, *LEAVE_OUT_KEYS))
+        if differ:
+            raise ValueError(f"{file} differs from {first_file} in {differ[:5]}; an architecture's trials may differ "
+                             f"only in {TRIAL_KEY}, condition and leave-out")
+        seen[key], generalization[key] = file, value
+        sizes.add(int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"]))
+        tabulated.append(run)
+    if not generalization:
+        raise ValueError(f"no dev tuning trial (seed {TRIAL_SEED} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs "
+                         "given: pass experiments/architectures/dev_tuning/small")
+    return DevTuningTable(generalization, tuple(sorted(sizes)), Commits.of(tabulated))
