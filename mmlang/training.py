@@ -20,6 +20,7 @@ from typing import Any
 
 import lightning as L
 from filelock import FileLock, Timeout
+from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.utils import get_class, instantiate
 from lightning.pytorch.utilities import rank_zero_only
@@ -28,6 +29,7 @@ import torch
 
 from mmlang.callbacks import AtomicCheckpointIO, ConfigInCheckpoint, EpochEndSchedule, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
+from mmlang.data.pixels import restore_command
 from mmlang.data.storage import check_space, existing_ancestor
 from mmlang.files import PROJECT_ROOT, human_bytes, write_atomic
 from mmlang.keys import TARGET_KEYS
@@ -81,9 +83,12 @@ def build_data(cfg: DictConfig, keys: Sequence[str] = (), features: Mapping[str,
     """The DataModule of ``cfg.data``, serving ``keys`` and caching ``features`` (the model's);
     a config that cannot work fails here, before any generation, naming the cause."""
     try:
-        return instantiate(cfg.data, _convert_="all", keys=list(keys), features=features)
+        datamodule = instantiate(cfg.data, _convert_="all", keys=list(keys), features=features)
     except Exception as error:  # noqa: BLE001
         raise ConfigError(f"cannot build the data from cfg.data: {_root_cause(error)}") from error
+    if HydraConfig.initialized():
+        datamodule.restore_command = restore_command(HydraConfig.get().overrides.task)
+    return datamodule
 
 
 def _root_cause(error: BaseException) -> str:

@@ -12,6 +12,7 @@ from hydra.utils import instantiate
 from helpers import CONF, ROOT, composed
 from mmlang.data.conditions import (
     COMPARISON_CONDITIONS,
+    DEV_TUNING_CONDITIONS,
     GRID_EXPERIMENTS,
     NO_JOINTS_CONDITIONS,
     SPLITS,
@@ -102,9 +103,11 @@ def test_the_comparison_s_conditions_are_study_conditions_in_their_own_run_order
     assert in_study_order(COMPARISON_CONDITIONS) == ("v1_c1_o4_a4", "v1_c1_o9_notx_a4", "v1_c1_o9_x_a4",
                                                      "v1_c6_o4_a4", "v2_c1_o9_notx_a4", "v2_c6_o4_a4")
     assert sweep_experiments("comparison").split(",") == [f"grid/{c}" for c in COMPARISON_CONDITIONS]
-    assert set(SWEEPS) == {"grid", "comparison", "tuning", "large", "learning_curve"}
-    assert set(TUNING_CONDITIONS) <= set(COMPARISON_CONDITIONS)  # trials of the comparison's settings
+    assert set(SWEEPS) == {"grid", "comparison", "tuning", "dev_tuning", "large", "learning_curve"}
+    for tuning in (TUNING_CONDITIONS, DEV_TUNING_CONDITIONS):  # trials of the comparison's settings
+        assert set(tuning) <= set(COMPARISON_CONDITIONS)
     assert sweep_experiments("tuning").split(",") == [f"grid/{c}" for c in TUNING_CONDITIONS]
+    assert sweep_experiments("dev_tuning").split(",") == [f"grid/{c}" for c in DEV_TUNING_CONDITIONS]
     with pytest.raises(ValueError, match="unknown sweep 'grids'"):
         sweep_experiments("grids")
     with pytest.raises(ValueError, match="not study conditions: v1_c6_o9_x_a4"):

@@ -7,6 +7,7 @@ with its fix, and two processes making the same split or cache make it once."""
 from __future__ import annotations
 
 import inspect
+import json
 import os
 import pickle
 import re
@@ -30,6 +31,7 @@ from mmlang.data.storage import (
     DATA_DIR,
     META_FILE,
     OLD_DATA_DIR,
+    PIXELS_DROPPED_FILE,
     SPEC_FILE,
     DatasetError,
     SplitSpec,
@@ -39,7 +41,9 @@ from mmlang.data.storage import (
     world_from_config,
 )
 from mmlang.files import BrokenFileError
+from mmlang.training import run
 from mmlang.keys import SPLIT_KEYS
+from helpers import compose_run, run_cli
 from test_datasets import TINY_WORLD, _same, condition  # noqa: F401  (condition: the fixture)
 
 #: A file-size limit below the reference split's pixels (207 kB) and a 512-wide feature cache (123 kB).
@@ -349,3 +353,27 @@ def test_labels_stay_checked_once_the_pixels_are_dropped(own_split) -> None:
     open_split(path)["interaction"][2, 0] ^= 1
     with pytest.raises(DatasetError, match=r"episode 2 of .* is corrupted: its .*interaction"):
         load_split(spec, root)
+
+
+@pytest.mark.long
+def test_a_run_told_not_to_keep_pixels_drops_them_after_caching_and_gives_the_same_numbers(tmp_path: Path) -> None:
+    """``data.keep_pixels=false``: after the feature caches, every split of the run is left without
+    its pixels, naming the command that renders them back (tools/pixels.py with the run's own
+    overrides); the run's metrics equal those of the same run keeping its pixels, and the
+    restore command puts the generated pixels back byte for byte."""
+    metrics = {}
+    for keep in ("true", "false"):
+        cfg = compose_run(tmp_path / f"run_{keep}", tmp_path / f"data_{keep}", "experiment=tiny",
+                          "trainer.max_epochs=1", f"data.keep_pixels={keep}")
+        metrics[keep] = run(cfg)
+    assert metrics["true"] == metrics["false"]
+    kept, dropped = (sorted(p for p in (tmp_path / f"data_{k}").glob("*/*") if (p / META_FILE).exists())
+                     for k in ("true", "false"))
+    assert len(dropped) == 6 and not any(pixels_dropped(p) for p in kept)
+    for path in dropped:
+        record = json.loads((path / PIXELS_DROPPED_FILE).read_text())
+        assert record["restore"] == (".venv/bin/python tools/pixels.py action=restore experiment=tiny "
+                                     "trainer.max_epochs=1 data.keep_pixels=false")
+    run_cli("tools/pixels.py", "action=restore", "experiment=tiny", f"paths.data_dir={tmp_path / 'data_false'}")
+    for a, b in zip(kept, dropped):
+        assert not pixels_dropped(b) and torch.equal(open_split(a)["pixels"], open_split(b)["pixels"])

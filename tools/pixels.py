@@ -2,6 +2,10 @@
 
     python tools/pixels.py action=drop data=v1_c6_o4_a4 scale=large
     python tools/pixels.py action=restore data=v1_c6_o4_a4 scale=large data.generation_workers=2
+    python tools/pixels.py action=drop grid=leave_outs experiment=grid/v1_c1_o4_a4 leave_out=left_bottle_ring
+
+It composes the training config, so the overrides of a train.py command name that run's splits.
+``data.keep_pixels=false`` makes train.py drop them itself once their features are cached.
 
 Dropping keeps every split's joints, words, checksums and plan, and its feature caches: runs
 that read cached features train and evaluate as before. Anything that needs the pixels (a model
@@ -12,13 +16,11 @@ recorded when it was generated. Both resume where they stopped.
 
 from __future__ import annotations
 
-import shlex
-
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from mmlang.data.pixels import drop_pixels, restore_pixels
+from mmlang.data.pixels import drop_pixels, restore_command, restore_pixels
 from mmlang.entry import run_entry_point
 from mmlang.files import human_bytes
 from mmlang.training import ConfigError, build_data
@@ -31,8 +33,7 @@ def main(cfg: DictConfig) -> None:
     if cfg.action not in ACTIONS:
         raise ConfigError(f"action={cfg.action!r}: choose one of {', '.join(ACTIONS)}")
     datamodule = build_data(cfg)  # the same checks, and the same splits, as train.py
-    overrides = [o for o in HydraConfig.get().overrides.task if not o.startswith("action=")]
-    restore = " ".join([".venv/bin/python tools/pixels.py action=restore", *map(shlex.quote, overrides)])
+    restore = restore_command(HydraConfig.get().overrides.task)
     freed = 0
     for split, spec in datamodule.specs.items():
         if cfg.action == "drop":

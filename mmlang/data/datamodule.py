@@ -17,7 +17,8 @@ from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL, Condition, p
 from mmlang.data.features import INFO_FILE, FeatureExtractor, cache_bytes, cache_directory, compute_features, with_features
 from mmlang.data.generate import generate_splits
 from mmlang.data.storage import SPEC_FILE, SplitSpec, load_split, rendered_by, require_pixels, world_from_config
-from mmlang.files import anchored
+from mmlang.data.pixels import drop_pixels, restore_command
+from mmlang.files import anchored, human_bytes
 from mmlang.keys import BATCH_KEYS, EPISODE_KEYS, LENGTH, PIXELS
 
 log = logging.getLogger(__name__)
@@ -116,6 +117,8 @@ class StudyDataModule(L.LightningDataModule):
         test_sets: which of the four shared test sets to evaluate on.
         batch_size, num_workers, pin_memory: the loaders' settings.
         generation_workers: simulator processes for missing splits (the bytes do not depend on it).
+        keep_pixels: false drops every split's pixels once its features are cached, unless the
+            model reads pixels (``mmlang.data.pixels.drop_pixels``; the numbers do not change).
         renderer: whose pixels to read: null for this machine's renderer (generating what is
             missing), or a renderer kind or identity (``lavapipe``, ``lavapipe vulkan 1.4.305``)
             whose splits are on disk (``mmlang.data.storage.rendered_by``): data made on another
@@ -145,7 +148,7 @@ class StudyDataModule(L.LightningDataModule):
                  root: str | Path, test_sets: Sequence[str], batch_size: int, num_workers: int, pin_memory: bool,
                  generation_workers: int, max_frames: int, verify: bool, report_training_sets: bool,
                  samples_per_epoch: int | None, test_seed: int | None, more_test_seeds: Sequence[int],
-                 train_first: int | None, renderer: str | None, keys: Sequence[str] = (),
+                 train_first: int | None, renderer: str | None, keep_pixels: bool, keys: Sequence[str] = (),
                  features: Mapping[str, FeatureExtractor] | None = None) -> None:
         super().__init__()
         unknown = [s for s in test_sets if s not in TEST_SPLITS]
@@ -174,6 +177,10 @@ class StudyDataModule(L.LightningDataModule):
         self.keys = list(dict.fromkeys([*keys, *BATCH_KEYS]))
         self.batch_size, self.num_workers, self.pin_memory = batch_size, num_workers, pin_memory
         self.generation_workers, self.verify = generation_workers, verify
+        self.keep_pixels = keep_pixels
+        #: What an error about dropped pixels names to get them back (``mmlang.training.build_data``
+        #: sets the command's own overrides).
+        self.restore_command = restore_command([])
         if samples_per_epoch is not None and samples_per_epoch < 1:
             raise ValueError(f"samples_per_epoch must be a positive number of episodes or null, got {samples_per_epoch}")
         self.samples_per_epoch = samples_per_epoch
@@ -221,13 +228,20 @@ class StudyDataModule(L.LightningDataModule):
         return need
 
     def prepare_data(self) -> None:
-        """Generate whatever split is missing, then cache its features (both resume)."""
+        """Generate whatever split is missing, then cache its features (both resume), then drop
+        the pixels if ``keep_pixels`` is false and the model reads cached features only."""
         start = time.perf_counter()
         generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers)
         generated = time.perf_counter()
         for spec in self.specs.values():
             for extractor in self.features.values():
                 compute_features(spec.directory(self.root), extractor)
+        if not self.keep_pixels and self.features and PIXELS not in self.keys:
+            freed = sum(drop_pixels(spec, self.root, self.restore_command)
+                        for spec in {spec.digest: spec for spec in self.specs.values()}.values())
+            if freed:
+                log.info("data.keep_pixels=false: dropped %s of pixels; to restore them: %s", human_bytes(freed),
+                         self.restore_command)
         self.seconds["generation"] += generated - start
         self.seconds["features"] += time.perf_counter() - generated
 

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import logging
 import os
+import shlex
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -45,6 +47,14 @@ log = logging.getLogger(__name__)
 
 #: Where ``restore_pixels`` renders a split again, under the data root (resumable there).
 RESTORING_DIR = ".restoring"
+
+
+def restore_command(overrides: Sequence[str]) -> str:
+    """The command that renders a split's dropped pixels back: tools/pixels.py composes the
+    training config, so the overrides of the command that made (or dropped) them name the same
+    splits."""
+    kept = [o for o in overrides if not o.startswith("action=")]
+    return " ".join([".venv/bin/python tools/pixels.py action=restore", *map(shlex.quote, kept)])
 
 
 def _pixels_file(folder: Path) -> Path:

@@ -21,9 +21,10 @@ from mmlang.visualize import accuracy_bars
 
 #: Config keys (dotted; a key covers everything below it) that may differ between repeats:
 #: the seed, names and places, and settings that change how a run executes but not its numbers
-#: (loader and generation processes; generated data are byte-identical for any worker count).
+#: (loader and generation processes; generated data are byte-identical for any worker count;
+#: pixels dropped once the features that runs read are cached).
 REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.root", "grid",
-               "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify",
+               "data.num_workers", "data.pin_memory", "data.generation_workers", "data.verify", "data.keep_pixels",
                "callbacks.best_checkpoint.save_last", "callbacks.last_checkpoint", "arch")
 #: Config keys added to ``conf/`` after runs were recorded, with the value the code then used
 #: for every run: a results.json without the key is read as having that value, so moving a
@@ -31,6 +32,7 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None, "data.renderer": None,
                              "data.train_first": None, "data.test_seed": None, "data.more_test_seeds": [],
+                             "data.keep_pixels": True,
                              "leave_out": {"name": STUDY, **GRID_LEAVE_OUTS[STUDY]}}
 #: The rule a difference between two sets of runs is judged by: Welch's two-sided p below this.
 SIGNIFICANCE = 0.05
