@@ -43,6 +43,7 @@ from mmlang.data.leave_outs import (
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
 from mmlang.grid import GridRun
 from mmlang.language import Interaction
+from mmlang.reporting.architecture_leave_outs import build_architectures_across_leave_outs
 from mmlang.reporting.findings import AGREES
 from mmlang.reporting.leave_outs import HOLDS, STUDY_ONLY, build_leave_out_study
 from mmlang.reporting.repeats import differing_keys
@@ -274,3 +275,32 @@ def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_
                                "v2_c6_o4_a4/seed_0")):
         cfg = compose_run(tmp_path, tmp_path, *overrides)
         assert GridRun.of(cfg).stored == ROOT / folder / "results.json"
+
+
+def test_the_comparison_across_test_leave_outs_ranks_the_architectures_on_each(tmp_path: Path):
+    """Spatial attention beats the LSTM on V1-C1-O4-A4 on every test leave-out but one: its mean,
+    the paired test against the LSTM over the leave-outs, the ranking and Kendall's W. A dev
+    leave-out's run is passed over (the tuning's), as is a seed other than 0."""
+    lstm = {"study": 0.10, "left_banana_bottle": 0.20, "left_football_ring": 0.15, "left_bottle_ring": 0.30}
+    attention = {"study": 0.50, "left_banana_bottle": 0.10, "left_football_ring": 0.60, "left_bottle_ring": 0.70}
+    for name, accuracy in lstm.items():
+        fabricate_run(tmp_path / "lstm" / name, "v1_c1_o4_a4", 0, accuracy, f"leave_out={name}")
+    for name, accuracy in attention.items():
+        fabricate_run(tmp_path / "attention" / name, "v1_c1_o4_a4", 0, accuracy, "comparison=small",
+                      "arch=spatial_attention", f"leave_out={name}")
+    fabricate_run(tmp_path / "lstm" / "study", "v1_c1_o4_a4", 1, 0.9)  # another seed
+    fabricate_run(tmp_path / "dev", "v1_c1_o4_a4", 0, 0.99, "comparison=small", "arch=spatial_attention",
+                  "leave_out=left_banana_ring")
+    table = build_architectures_across_leave_outs([tmp_path])
+    assert table.rows == ["lstm", "spatial_attention"]
+    assert table.on("spatial_attention", "v1_c1_o4_a4") == pytest.approx(dict(sorted(attention.items())))
+    differences = [attention[n] - lstm[n] for n in sorted(lstm)]
+    assert table.against_baseline("spatial_attention", "v1_c1_o4_a4") == pytest.approx(
+        (statistics.fmean(differences), stats.ttest_1samp(differences, 0).pvalue))
+    order, shared, first, w = table.ranking("v1_c1_o4_a4")
+    assert order == ["spatial_attention", "lstm"] and len(shared) == 4
+    assert first["left_banana_bottle"] == "lstm" and first["study"] == "spatial_attention"
+    assert w == pytest.approx(0.25)  # 3 of 4 leave-outs agree: rank sums 5 and 7 of 2 rows
+    run_cli("tools/make_table.py", str(tmp_path), "--across-leave-outs", "--out", str(tmp_path / "table"))
+    assert "| V1 C1 O4-X A4 | spatial_attention 47.5, lstm 18.8 (4 leave-outs) |" in (
+        tmp_path / "table" / "architecture_leave_outs.md").read_text()

@@ -34,6 +34,14 @@ a test leave-out among RUNS is refused), from comparison=dev_tuning's runs:
     python tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning \
         --out experiments/architectures/tables/small
 
+The comparison on the test leave-outs (mmlang.reporting.architecture_leave_outs: each architecture's
+generalization over them, a paired test against the LSTM, the ranking on each and its Kendall's W),
+from every run of the comparison and its baseline (dev leave-outs are passed over):
+
+    python tools/make_table.py experiments/results/small experiments/results/small_leave_outs \
+        experiments/architectures/results/small experiments/architectures/leave_outs/small \
+        --across-leave-outs --out experiments/architectures/tables/small_leave_outs
+
 Two scales side by side (mmlang.reporting.scales: per condition train, val, generalization and the
 fit gap at each scale, tested between them, and the findings judged at both), from grid=large's
 runs beside the small grid's; also writes the large scale's own study table and findings:
@@ -59,6 +67,7 @@ from __future__ import annotations
 
 import argparse
 
+from mmlang.reporting.architecture_leave_outs import build_architectures_across_leave_outs
 from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
@@ -87,6 +96,8 @@ def main() -> None:
     report = parser.add_mutually_exclusive_group()
     report.add_argument("--learning-curve", action="store_true",
                         help="RUNS are a learning curve's (grid=learning_curve's and grid=large's): tabulate and plot it")
+    report.add_argument("--across-leave-outs", action="store_true",
+                        help="RUNS are the comparison's and its baseline's on test leave-outs: rank them on each")
     report.add_argument("--dev-tuning", action="store_true",
                         help="RUNS are comparison=dev_tuning's: the rate each architecture keeps by dev generalization")
     report.add_argument("--variance", action="store_true",
@@ -109,12 +120,12 @@ def main() -> None:
         print(study.markdown())
         print(" -> " + ", ".join(map(str, study.write(args.out))))
         return
-    if args.dev_tuning:
+    if args.dev_tuning or args.across_leave_outs:
         if args.architectures or args.beside or args.metric != "sentence_acc":
-            parser.error("--dev-tuning reads RUNS alone, by sentence accuracy")
-        tuning = build_dev_tuning_table(args.runs)
-        print(tuning.markdown())
-        print(" -> " + ", ".join(map(str, tuning.write(args.out))))
+            parser.error("--dev-tuning and --across-leave-outs read RUNS alone, by sentence accuracy")
+        report = (build_dev_tuning_table if args.dev_tuning else build_architectures_across_leave_outs)(args.runs)
+        print(report.markdown())
+        print(" -> " + ", ".join(map(str, report.write(args.out))))
         return
     if args.learning_curve or args.variance:
         report = build_learning_curve(args.runs) if args.learning_curve else build_variance_study(args.runs)
