@@ -50,13 +50,13 @@ class RateChoice(TableAndFigure):
     #: A rate's score before all its trials have run, in the figure.
     incomplete: ClassVar[str]
 
-    @staticmethod
-    def trials() -> list[tuple[str, ...]]:
-        raise NotImplementedError
+    #: The trials every rate is scored on: (condition, *more), e.g. (condition, leave-out).
+    trials: ClassVar[tuple[tuple[str, ...], ...]]
 
     @staticmethod
     def trial_label(trial: tuple[str, ...]) -> str:
-        raise NotImplementedError
+        """``V2 C6 O4 A4``, or ``V2 C6 O4 A4 on left_banana_ring``."""
+        return " on ".join([condition_label(trial[0]), *trial[1:]])
 
     def note(self, trials: str, sizes: str) -> str:
         raise NotImplementedError
@@ -71,7 +71,7 @@ class RateChoice(TableAndFigure):
 
     def score(self, arch: str, lr: float) -> float | None:
         """Mean accuracy over the trials; None until every one has run."""
-        values = [self.values.get((arch, lr, *trial)) for trial in self.trials()]
+        values = [self.values.get((arch, lr, *trial)) for trial in self.trials]
         return None if None in values else sum(values) / len(values)
 
     def chosen(self, arch: str) -> float | None:
@@ -89,12 +89,12 @@ class RateChoice(TableAndFigure):
             cells = []
             for lr in self.learning_rates:
                 parts = [f"{100 * v:.1f}" if (v := self.values.get((arch, lr, *trial))) is not None else "–"
-                         for trial in self.trials()]
+                         for trial in self.trials]
                 score = self.score(arch, lr)
                 cells.append(" / ".join(parts) + (f" → **{100 * score:.1f}**" if score is not None else ""))
             kept = self.chosen(arch)
             lines.append(f"| {arch} | " + " | ".join(cells) + f" | {'not all run' if kept is None else f'{kept:g}'} |")
-        trials = " / ".join(map(self.trial_label, self.trials()))
+        trials = " / ".join(map(self.trial_label, self.trials))
         lines += ["", self.note(trials, "/".join(map(str, self.episodes)))]
         return "\n".join(lines) + "\n"
 
@@ -104,7 +104,7 @@ class RateChoice(TableAndFigure):
         texts = [[f"{100 * v:.1f}{' kept' if lr == self.chosen(a) else ''}" if not math.isnan(v) else self.incomplete
                   for lr, v in zip(self.learning_rates, row)] for a, row in zip(self.architectures, values)]
         return accuracy_heatmap(path, self.architectures, [f"lr {lr:g}" for lr in self.learning_rates], values, texts,
-                                self.title + ", ".join(map(self.trial_label, self.trials())))
+                                self.title + ", ".join(map(self.trial_label, self.trials)))
 
 
 @dataclass(frozen=True)
@@ -116,13 +116,7 @@ class TuningTable(RateChoice):
     title: ClassVar[str] = "tuning: mean validation sentence accuracy over "
     incomplete: ClassVar[str] = "not run"
 
-    @staticmethod
-    def trials() -> list[tuple[str, ...]]:
-        return [(c,) for c in TUNING_CONDITIONS]
-
-    @staticmethod
-    def trial_label(trial: tuple[str, ...]) -> str:
-        return condition_label(trial[0])
+    trials: ClassVar[tuple[tuple[str, ...], ...]] = tuple((c,) for c in TUNING_CONDITIONS)
 
     def note(self, trials: str, sizes: str) -> str:
         return (f"Cells: final validation sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes "
@@ -184,14 +178,8 @@ class DevTuningTable(RateChoice):
     title: ClassVar[str] = "dev tuning: mean generalization over "
     incomplete: ClassVar[str] = "not all run"
 
-    @staticmethod
-    def trials() -> list[tuple[str, ...]]:
-        """The (condition, dev leave-out) pairs every setting is scored on."""
-        return [(c, name) for c in DEV_TUNING_CONDITIONS for name in DEV_GRID_LEAVE_OUTS]
-
-    @staticmethod
-    def trial_label(trial: tuple[str, ...]) -> str:
-        return f"{condition_label(trial[0])} on {trial[1]}"
+    trials: ClassVar[tuple[tuple[str, ...], ...]] = tuple((c, name) for c in DEV_TUNING_CONDITIONS
+                                                          for name in DEV_GRID_LEAVE_OUTS)
 
     def note(self, trials: str, sizes: str) -> str:
         return (f"Cells: generalization sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes per "
