@@ -75,13 +75,24 @@ def test_six_grid_wide_leave_outs_the_study_s_among_them_each_pushes_of_the_four
                                                                "left_bottle_ring"]
 
 
+@pytest.fixture(scope="module")
+def study_conditions() -> dict[str, Condition]:
+    """The 20 conditions as their configs build them, on the study's leave-out."""
+    return {name: condition_of(name) for name in STUDY_CONDITIONS}
+
+
+def with_leave_out(condition: Condition, sets: dict) -> Condition:
+    return Condition(**{**condition.to_dict(), **sets})
+
+
 @pytest.mark.parametrize("leave_out", list(GRID_LEAVE_OUTS))
-def test_a_grid_wide_leave_out_is_valid_on_all_20_conditions_which_share_its_test_sets(leave_out: str):
+def test_a_grid_wide_leave_out_is_valid_on_all_20_conditions_which_share_its_test_sets(
+        leave_out: str, study_conditions: dict[str, Condition]):
+    configured = condition_of("v2_c6_o9_notx_a4", f"leave_out={leave_out}")  # the config group sets these lists
+    assert configured == with_leave_out(study_conditions["v2_c6_o9_notx_a4"], GRID_LEAVE_OUTS[leave_out])
     digests: dict[str, set[str]] = {split: set() for split in TEST_SPLITS}
-    for name in STUDY_CONDITIONS:
-        c = condition_of(name, f"leave_out={leave_out}")
-        assert sorted(map(list, c.held_out)) == sorted(GRID_LEAVE_OUTS[leave_out]["held_out"])
-        assert sorted(map(list, c.constant)) == sorted(GRID_LEAVE_OUTS[leave_out]["constant"])
+    for c in study_conditions.values():
+        c = with_leave_out(c, GRID_LEAVE_OUTS[leave_out])  # valid: built without error
         for split in TEST_SPLITS:
             digests[split].add(SplitSpec(c, split, 4, 0, TINY_WORLD, renderer="lavapipe vulkan 1").digest)
     assert all(len(d) == 1 for d in digests.values())
@@ -116,13 +127,18 @@ def test_a_run_records_its_leave_out_and_older_runs_read_as_the_study_s(tmp_path
 
 
 @pytest.mark.parametrize("experiment", ["v1_c1_o4_a4", "v1_c6_o4_a4", "v2_c6_o9_notx_a4", "v1_c1_o9_x_a2"])
-def test_drawn_leave_outs_are_valid_seeded_and_use_the_condition_s_actions_and_colours(experiment: str):
-    base = condition_of(experiment)
+def test_drawn_leave_outs_are_valid_seeded_and_use_the_condition_s_actions_and_colours(
+        experiment: str, study_conditions: dict[str, Condition]):
+    base = study_conditions[experiment]
+    for seed in (3, FIRST_TEST_DRAW + 3):  # the config group draws for the run's condition
+        configured = condition_of(experiment, "leave_out=drawn", f"leave_out.seed={seed}")
+        assert configured == with_leave_out(base, drawn(base.actions, base.colours, seed))
     seen_actions, seen_colours = set(), set()
     for seed in (*range(12), *range(FIRST_TEST_DRAW, FIRST_TEST_DRAW + 12)):
-        c = condition_of(experiment, "leave_out=drawn", f"leave_out.seed={seed}")  # valid: built without error
+        c = with_leave_out(base, drawn(base.actions, base.colours, seed))  # valid: built without error
         assert sorted(i.obj for i in c.held_out) == sorted(o for _, o in TEST_APPEARANCES)
-        assert drawn(base.actions, base.colours, seed) == drawn(base.actions, base.colours, seed)
+        reordered = {o: c[::-1] for o, c in reversed(base.colours.items())}  # a seed names one leave-out
+        assert drawn(base.actions[::-1], reordered, seed) == drawn(base.actions, base.colours, seed)
         seen_actions |= {i.action for i in c.held_out}
         seen_colours |= {i.colour for i in c.held_out}
         assert role(f"drawn_{seed}") == (DEV if seed < FIRST_TEST_DRAW else TEST)

@@ -84,14 +84,14 @@ def drawn(actions: Sequence[str], colours: Mapping[str, Sequence[str]], seed: in
     rule (say, every pick-up held out, so "picked up" is no longer trained) is replaced by the
     next draw of the same seed, so a seed always names one valid leave-out.
     """
-    actions = list(actions)
+    base = Condition("drawn", list(actions), 1, dict(colours))  # its own errors first; lists in vocabulary order
+    actions, colours = list(base.actions), base.colours  # so that a seed names one leave-out however they are listed
     if len(actions) < 2:
         raise ValueError(f"a drawn leave-out needs two actions (a held-out one and its constant twin), got {actions}")
     missing = [o for _, o in TEST_APPEARANCES if o not in colours]
     if missing:
         raise ValueError(f"a drawn leave-out holds out one interaction of each test object, but the colour "
                          f"table lacks {', '.join(missing)}")
-    Condition("drawn", actions, 1, dict(colours))  # the condition itself first, with its own errors
     for attempt in range(1000):
         held_out, constant = [], []
         for _, obj in TEST_APPEARANCES:
