@@ -9,6 +9,7 @@ import copy
 import csv
 import io
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -409,6 +410,10 @@ def test_the_learning_curve_tests_each_size_against_the_whole_split(tmp_path: Pa
     assert small["val"] == whole["val"] and small["generalization"].n == 3
     row = next(line for line in curve.markdown().splitlines() if line.startswith("| V1 C6 O4 A4 | 120 |"))
     assert row.endswith("| -41.0 against 480 (p < 0.001) |")
+    values = [(math.log(n), v) for n in (120, 480) for v in curve.points[("v1_c6_o4_a4", n)]["generalization"].values]
+    fit = stats.linregress(*zip(*values))
+    assert curve.trend("v1_c6_o4_a4") == pytest.approx((fit.slope, fit.pvalue, 6))
+    assert f"| V1 C6 O4 A4 | 6 | {100 * fit.slope:+.1f} points | p < 0.001 |" in curve.markdown()
     assert all(p.is_file() for p in curve.write(tmp_path / "table"))
     other = tmp_path / "curve" / "v1_c6_o4_a4" / "train_120" / "seed_0" / "results.json"
     run = json.loads(other.read_text())

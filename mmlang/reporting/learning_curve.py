@@ -1,7 +1,8 @@
 """The learning curve: validation and generalization against the number of training episodes,
 from runs trained on the first n episodes of one split (``grid=learning_curve``) beside the
 whole split's own runs (``grid=large``), mean ± std over seeds, each size tested against the
-whole split with Welch's test (``repeats.SIGNIFICANCE``).
+whole split with Welch's test (``repeats.SIGNIFICANCE``), and each condition's trend: a line of
+every run's generalization on the log of its training episodes.
 
 Only runs of one scale and schedule are read together: their configs may differ in the
 condition, the joint input, the seed, ``data.train_first`` and places, nothing else.
@@ -9,12 +10,14 @@ condition, the joint input, the seed, ``data.train_first`` and places, nothing e
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import matplotlib.pyplot as plt
+from scipy import stats
 
 from mmlang.data.conditions import condition_label
 from mmlang.reporting.commits import Commits
@@ -53,6 +56,16 @@ class LearningCurve(TableAndFigure):
     def sizes(self, condition: str) -> list[int]:
         return sorted(n for c, n in self.points if c == condition)
 
+    def trend(self, condition: str) -> tuple[float, float, int] | None:
+        """``(slope, two-sided p, runs)`` of a least-squares line of every run's generalization
+        on the log of its training episodes (points per e-fold); None below three runs or two sizes."""
+        pairs = [(math.log(n), v) for n in self.sizes(condition)
+                 for v in self.points[(condition, n)]["generalization"].values]
+        if len(pairs) < 3 or len(self.sizes(condition)) < 2:
+            return None
+        fit = stats.linregress(*zip(*pairs))
+        return float(fit.slope), float(fit.pvalue), len(pairs)
+
     def markdown(self) -> str:
         lines = ["| condition | training episodes | runs | " + " | ".join(label for label, _ in SETS) +
                  " | generalization against the largest set |", "|" + "---|" * (len(SETS) + 4)]
@@ -69,7 +82,15 @@ class LearningCurve(TableAndFigure):
         lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds; every size has the same "
                       f"validation and test sets (episodes: {sizes}). Last column: the difference to the largest "
                       "training set run (the whole split once grid=large's runs are passed too) and Welch's two-sided "
-                      f"p (p < {SIGNIFICANCE} counts)."]
+                      f"p (p < {SIGNIFICANCE} counts).", "",
+                  "| condition | runs | generalization per e-fold of training episodes | p |", "|---|---|---|---|"]
+        for condition in self.conditions:
+            trend = self.trend(condition)
+            if trend is not None:
+                lines.append(f"| {condition_label(condition)} | {trend[2]} | {100 * trend[0]:+.1f} points | "
+                             f"{p_text(trend[1])} |")
+        lines += ["", "Trend: a least-squares line of every run's generalization on the natural log of its training "
+                      "episodes, its slope and two-sided p."]
         return "\n".join(lines) + "\n"
 
     def plot(self, path: str | Path) -> Path:
