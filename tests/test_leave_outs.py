@@ -241,7 +241,7 @@ def test_the_grid_across_leave_outs_tests_each_finding_pair_over_the_leave_outs(
             "--out", str(tmp_path / "table"))
     written = (tmp_path / "table" / "leave_outs.md").read_text()
     assert "| V1 C6 O4 A2 | 60.0 (61.0 ± 1.0, n=3) | 55.0 | 65.0 | 58.0 | 62.0 | 57.0 | 59.5 ± 3.6 (n=6) | 3.6 | 1.0 |" in written
-    assert "| 3. colour overlap raises it (C1 -> C6) | 1 | 1 | 0 | 0 | 0 |" in written
+    assert "| 3. colour overlap raises it (C1 -> C6) | 1 | 1 | 0 | 0 | 0 | 0 |" in written
     assert (tmp_path / "table" / "generalization_leave_outs.png").is_file()
     with pytest.raises(ValueError, match="no run on the study's leave-out"):
         build_leave_out_study([tmp_path / "others" / "left_banana_ring"], [tmp_path / "others" / "left_bottle_ring"])

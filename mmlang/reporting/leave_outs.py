@@ -41,8 +41,9 @@ LEAVE_OUT_KEYS = ("leave_out", "data.condition.held_out", "data.condition.consta
 #: The training seed every leave-out's runs share.
 SEED = 0
 #: What a pair's two verdicts say about its finding.
-HOLDS, STUDY_ONLY, OPPOSITE, NEITHER = ("holds across leave-outs", "only on the study's leave-out",
-                                        "opposite across leave-outs", "neither")
+HOLDS, STUDY_ONLY, OPPOSITE, NEITHER, UNTESTED = ("holds across leave-outs", "only on the study's leave-out",
+                                                  "opposite across leave-outs", "neither", "on fewer than two leave-outs")
+READINGS = (HOLDS, STUDY_ONLY, OPPOSITE, NEITHER, UNTESTED)
 
 
 def paired_test(differences: list[float]) -> tuple[float, float] | None:
@@ -76,6 +77,8 @@ class PairAcrossLeaveOuts:
 
     @property
     def reading(self) -> str:
+        if self.test is None:
+            return UNTESTED
         if self.verdict == AGREES:
             return HOLDS
         if self.verdict == CONTRADICTS:
@@ -156,17 +159,15 @@ class LeaveOutStudy(TableAndFigure):
             for name in self.draws.sets:
                 if name.startswith("test_generalization"):
                     for source in ("data seed", "test draw"):
-                        lines.append(f"| {source} (default condition, {name}) | 1 | "
+                        lines.append(f"| {source} (grid=data_seeds, {name}) | 1 | "
                                      f"{100 * self.draws.spreads(name)[source]:.1f} | – |")
         return lines
 
     def _findings_markdown(self) -> list[str]:
-        lines = ["| finding | pairs | " + " | ".join((HOLDS, STUDY_ONLY, OPPOSITE, NEITHER)) + " |",
-                 "|---|---|---|---|---|---|"]
+        lines = ["| finding | pairs | " + " | ".join(READINGS) + " |", "|---|---|" + "---|" * len(READINGS)]
         for title in dict.fromkeys(p.title for p in self.pairs):
             counts = Counter(p.reading for p in self.pairs if p.title == title)
-            lines.append(f"| {title} | {sum(counts.values())} | "
-                         + " | ".join(str(counts[r]) for r in (HOLDS, STUDY_ONLY, OPPOSITE, NEITHER)) + " |")
+            lines.append(f"| {title} | {sum(counts.values())} | " + " | ".join(str(counts[r]) for r in READINGS) + " |")
         lines += ["", "| finding | before | after | " + " | ".join(f"Δ {n}" for n in self.leave_outs)
                   + " | mean Δ | paired t | across leave-outs | study's leave-out (Welch) | reading |",
                   "|" + "---|" * (len(self.leave_outs) + 8)]
@@ -182,7 +183,7 @@ class LeaveOutStudy(TableAndFigure):
                       f"{SIGNIFICANCE} with the study's sign is {AGREES}, with the other {CONTRADICTS}, else "
                       f"{UNDECIDED}. Study's leave-out: Welch over its seeds (findings.md). Reading: "
                       f"{HOLDS} (paired test as the study), {STUDY_ONLY} (only the Welch test on the study's "
-                      f"leave-out as the study), {OPPOSITE}, or {NEITHER}. {len(self.pairs)} pairs: were no knob to "
+                      f"leave-out as the study), {OPPOSITE}, {NEITHER}, or {UNTESTED} (not yet run). {len(self.pairs)} pairs: were no knob to "
                       f"matter, about {SIGNIFICANCE * len(self.pairs):.1f} would reach p < {SIGNIFICANCE} by chance."]
         return lines
 
