@@ -17,10 +17,9 @@ recorded when it was generated. Both resume where they stopped.
 from __future__ import annotations
 
 import hydra
-from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from mmlang.data.pixels import drop_pixels, restore_command, restore_pixels
+from mmlang.data.pixels import drop_pixels, restore_pixels
 from mmlang.entry import run_entry_point
 from mmlang.files import human_bytes
 from mmlang.training import ConfigError, build_data
@@ -33,7 +32,7 @@ def main(cfg: DictConfig) -> None:
     if cfg.action not in ACTIONS:
         raise ConfigError(f"action={cfg.action!r}: choose one of {', '.join(ACTIONS)}")
     datamodule = build_data(cfg)  # the same checks, and the same splits, as train.py
-    restore = restore_command(HydraConfig.get().overrides.task)
+    restore = datamodule.restore_command  # this command's overrides, as build_data records them
     freed = 0
     for split, spec in datamodule.specs.items():
         if cfg.action == "drop":

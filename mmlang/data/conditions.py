@@ -106,9 +106,10 @@ class Condition:
                 f"{where}: constant interactions must be trained on, but these are also held out: "
                 + ", ".join(i.sentence for i in both)
             )
-        if not self.training_combinations():
+        trained = self.training_combinations()
+        if not trained:
             raise ValueError(f"{where}: no training combinations left; every allowed interaction is held out")
-        self._check_leave_out(where)
+        self._check_leave_out(where, trained)
         if self.visible_objects == 2:
             _require_two_appearances(self.appearances(), f"{where} (visible_objects=2): the colour table")
 
@@ -144,13 +145,13 @@ class Condition:
             raise ValueError(f"{where}: {label} interaction {i.sentence!r}: {problem}")
         return tuple(sorted(checked, key=_by_ids))
 
-    def _check_leave_out(self, where: str) -> None:
+    def _check_leave_out(self, where: str, trained: list[Interaction]) -> None:
         """The rules that make the held-out and constant sets a test of composition (besides
         each being allowed and the two disjoint): every word of a held-out interaction is still
         trained, so a failure is one of combining, not of a word never seen; and the constant
         set shows the held-out objects in the same colours, each as often, so the two test sets
-        differ only in whether their combinations were trained."""
-        trained = self.training_combinations()
+        differ only in whether their combinations were trained. ``trained``: the condition's
+        training combinations."""
         untrained = dict.fromkeys(f"the {kind} {word!r}" for i in self.held_out
                                   for slot, (kind, word) in enumerate(zip(SLOTS, i))
                                   if all(t[slot] != word for t in trained))

@@ -189,13 +189,13 @@ class StudyDataModule(L.LightningDataModule):
                              f"training split's {episodes['train']} (data.episodes.train)")
         self.train_first = train_first
         self.features = dict(features or {})
-        trained = {s.interaction for s in plan_split(condition, TRAIN, train_first or episodes["train"], seed)}
+        trained_on = train_first or episodes["train"]
+        trained = {s.interaction for s in plan_split(condition, TRAIN, trained_on, seed)}
         untrained = [i.sentence for i in condition.constant if i not in trained]
         if untrained:
             log.warning("the constant interactions %s are not among the %d training episodes of %s, which has %d "
                         "training combinations: the constant test sets then test untrained combinations too",
-                        ", ".join(untrained), train_first or episodes["train"], condition.name,
-                        len(condition.training_combinations()))
+                        ", ".join(untrained), trained_on, condition.name, len(condition.training_combinations()))
         world = world_from_config(**image)
         counts = {TRAIN: episodes["train"], VAL: episodes["val"]}
 
@@ -236,14 +236,14 @@ class StudyDataModule(L.LightningDataModule):
         for spec in self.specs.values():
             for extractor in self.features.values():
                 compute_features(spec.directory(self.root), extractor)
+        self.seconds["generation"] += generated - start
+        self.seconds["features"] += time.perf_counter() - generated
         if not self.keep_pixels and self.features and PIXELS not in self.keys:
             freed = sum(drop_pixels(spec, self.root, self.restore_command)
                         for spec in {spec.digest: spec for spec in self.specs.values()}.values())
             if freed:
                 log.info("data.keep_pixels=false: dropped %s of pixels; to restore them: %s", human_bytes(freed),
                          self.restore_command)
-        self.seconds["generation"] += generated - start
-        self.seconds["features"] += time.perf_counter() - generated
 
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():
