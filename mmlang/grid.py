@@ -19,11 +19,9 @@ from typing import Any
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig
 
-from mmlang.callbacks.report import RESULTS_FILE
 from mmlang.data.conditions import NO_JOINTS_PREFIX, TRAIN, VAL
 from mmlang.files import anchored, read_json, write_atomic
-from mmlang.reporting.repeats import differing_keys
-from mmlang.reporting.study_table import uses_joints
+from mmlang.records import RESULTS_FILE, differing_keys, uses_joints
 from mmlang.training import ConfigError, build, resolved_config, run
 
 log = logging.getLogger(__name__)

@@ -19,13 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import lightning as L
+import torch
 from filelock import FileLock, Timeout
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.utils import get_class, instantiate
 from lightning.pytorch.utilities import rank_zero_only
 from omegaconf import DictConfig, OmegaConf
-import torch
 
 from mmlang.callbacks import AtomicCheckpointIO, ConfigInCheckpoint, EpochEndSchedule, RandomStateResume, StudyReport
 from mmlang.data.datamodule import StudyDataModule
@@ -34,7 +34,7 @@ from mmlang.data.storage import check_space, existing_ancestor
 from mmlang.files import PROJECT_ROOT, human_bytes, write_atomic
 from mmlang.keys import TARGET_KEYS
 from mmlang.models import LanguageLearner
-from mmlang.reporting.repeats import config_differences
+from mmlang.records import config_differences
 
 log = logging.getLogger(__name__)
 #: A key missing from a config (distinct from a key whose value is None).

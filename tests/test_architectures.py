@@ -16,6 +16,7 @@ from tensordict import TensorDict
 from torch import Tensor
 
 from helpers import CONF, ROOT, compose_run, composed
+from mmlang.architectures import architectures
 from mmlang.data.conditions import COMPARISON_CONDITIONS, TUNING_CONDITIONS
 from mmlang.keys import DISTRACTOR, INTERACTION, JOINTS, LENGTH, MASK, PIXELS, WORD
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
@@ -178,6 +179,8 @@ def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -
     assert [e.strip().removeprefix("grid/") for e in params.experiment.split(",")] == list(COMPARISON_CONDITIONS)
     assert set(COMPARISON_CONDITIONS) == set(CONDITIONS)  # the table's columns, in study order
     assert cfg.model._target_ == "mmlang.models.SlotModularNetwork" and cfg.arch.name == "slots_prior"
+    with pytest.raises(ValueError, match="unknown selection of architectures 'every'; selections: all, compared"):
+        architectures("every")
 
 
 @pytest.mark.long

@@ -14,20 +14,21 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers import CONF, ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from scipy import stats
 
-from helpers import CONF, ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from mmlang.data.conditions import GRID_EXPERIMENTS, LARGE_EXPERIMENTS, LEARNING_CURVE_CONDITIONS, STUDY_CONDITIONS
 from mmlang.files import BrokenFileError
 from mmlang.grid import GridRun, finish_wandb
+from mmlang.records import differing_keys
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
+from mmlang.reporting.repeats import Spread, welch
 from mmlang.reporting.scales import build_scale_comparison, fit_gap
-from mmlang.reporting.variance import build_variance_study
-from mmlang.reporting.repeats import Spread, differing_keys, welch
 from mmlang.reporting.study_table import MISSING, build_table
+from mmlang.reporting.variance import build_variance_study
 from mmlang.training import resolved_config
 
 GRID = sorted(p.stem for p in (CONF / "experiment" / "grid").glob("*.yaml"))

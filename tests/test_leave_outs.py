@@ -10,10 +10,10 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from helpers import ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from hydra.utils import instantiate
 from scipy import stats
 
-from helpers import ROOT, compose_run, composed, fabricate_run, run_cli, swept_jobs
 from mmlang.data import generate as generation
 from mmlang.data.conditions import (
     DEV_TUNING_CONDITIONS,
@@ -43,10 +43,10 @@ from mmlang.data.leave_outs import (
 from mmlang.data.storage import SplitSpec, load_split, world_from_config
 from mmlang.grid import GridRun
 from mmlang.language import Interaction
+from mmlang.records import differing_keys
 from mmlang.reporting.architecture_leave_outs import build_architectures_across_leave_outs
 from mmlang.reporting.findings import AGREES
 from mmlang.reporting.leave_outs import HOLDS, STUDY_ONLY, build_leave_out_study
-from mmlang.reporting.repeats import differing_keys
 from mmlang.reporting.tuning import build_dev_tuning_table
 from mmlang.training import ConfigError, resolved_config, run
 

@@ -12,7 +12,8 @@ import torch
 
 from mmlang.language import NA, WORD_ID
 from mmlang.metrics import PAD, LanguageMetrics, decode_sentences, decode_words, frame_accuracy, sentence_match, slot_match
-from mmlang.reporting.repeats import load_runs, markdown_table, plot_summary, summarize
+from mmlang.records import load_runs
+from mmlang.reporting.repeats import markdown_table, plot_summary, summarize
 
 PUSHED_LEFT, YELLOW, BANANA = WORD_ID["pushed left"], WORD_ID["yellow"], WORD_ID["banana"]
 RED = WORD_ID["red"]

@@ -14,10 +14,11 @@ from pathlib import Path
 import pytest
 import torch
 import torchvision
+from helpers import CONF, PLUGINS, ROOT, compose_run, composed
 from torch import nn
 
-from helpers import CONF, PLUGINS, ROOT, compose_run, composed
-from mmlang.reporting.repeats import load_runs, summarize
+from mmlang.records import load_runs
+from mmlang.reporting.repeats import summarize
 from mmlang.training import ConfigError, run
 
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))

@@ -15,8 +15,9 @@ import dataclasses
 import json
 from pathlib import Path
 
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import load_runs, markdown_table, plot_summary, summarize
+from mmlang.provenance import Commits
+from mmlang.records import load_runs
+from mmlang.reporting.repeats import markdown_table, plot_summary, summarize
 from mmlang.visualize import stamp_figure
 
 

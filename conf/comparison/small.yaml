@@ -22,8 +22,9 @@ hydra:
     subdir: ${grid.run}
   sweeper:
     # Architecture-major, then condition, then seed: an architecture's runs finish together.
-    # The conditions: mmlang.data.conditions.COMPARISON_CONDITIONS, in that order.
+    # The conditions: mmlang.data.conditions.COMPARISON_CONDITIONS, in that order; the
+    # architectures: every conf/arch/ YAML but the baseline (mmlang.architectures).
     params:
-      arch: slots_prior,slots,slots_mdl,spatial_attention,slots_prior_attention,encoder_decoder,gru,transformer
+      arch: ${mmlang.architectures:compared}
       experiment: ${mmlang.sweep:comparison}
       seed: 0,1,2

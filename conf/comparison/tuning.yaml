@@ -24,7 +24,7 @@ hydra:
     dir: ${paths.root_dir}/outputs/architectures/tuning/${grid.scale}
   sweeper:
     params:
-      arch: lstm,gru,transformer,encoder_decoder,spatial_attention,slots,slots_mdl,slots_prior,slots_prior_attention
+      arch: ${mmlang.architectures:all}
       experiment: ${mmlang.sweep:tuning}
       seed: 0
       model.optimizer.lr: 3.0e-4,3.0e-3

@@ -15,8 +15,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from tqdm import tqdm
 
 from mmlang.analysis.figures import attention_sheet, curve_figure, pca_figure
-from mmlang.analysis.probes import (as_json, curve_probes, distractor_probes, factorization, factorization_summary,
-                                    phase_probes)
+from mmlang.analysis.probes import as_json, curve_probes, distractor_probes, factorization, factorization_summary, phase_probes
 from mmlang.analysis.runs import RunCheckpoint, run_checkpoint
 from mmlang.analysis.states import PHASES, Recording, record
 from mmlang.callbacks import ConfigInCheckpoint
@@ -27,9 +26,8 @@ from mmlang.files import write_json_atomic
 from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
-from mmlang.provenance import git_state, provenance
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import normalized_config
+from mmlang.provenance import Commits, git_state, provenance
+from mmlang.records import normalized_config
 from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
 from mmlang.visualize import stamp_figure
 

@@ -14,11 +14,9 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from mmlang.callbacks.report import RESULTS_FILE
 from mmlang.files import PROJECT_ROOT, anchored
 from mmlang.language import SLOTS
-from mmlang.reporting.architecture_table import architecture_of
-from mmlang.reporting.repeats import load_runs, normalized_config
+from mmlang.records import RESULTS_FILE, architecture_of, load_runs, normalized_config
 from mmlang.reporting.study_table import MODE
 
 log = logging.getLogger(__name__)

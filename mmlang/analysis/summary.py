@@ -28,10 +28,10 @@ from scipy import stats
 from mmlang.analysis.probes import DISTRACTOR_FACTORS
 from mmlang.analysis.runs import read_run, run_name
 from mmlang.language import SLOTS
-from mmlang.reporting.architecture_table import architecture_of
-from mmlang.reporting.commits import Commits
+from mmlang.provenance import Commits
+from mmlang.records import architecture_of, uses_joints
 from mmlang.reporting.repeats import p_text
-from mmlang.reporting.study_table import GENERALIZATION, MODE, cell_label, uses_joints, visibility
+from mmlang.reporting.study_table import GENERALIZATION, MODE, cell_label, visibility
 from mmlang.visualize import SERIES_COLOURS, plt, save_figure, stamp_figure
 
 #: The correlation's fourth "factor": the least decodable of the three, per run.

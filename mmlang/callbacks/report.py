@@ -15,15 +15,14 @@ from lightning.pytorch.trainer.states import TrainerFn
 
 from mmlang.files import write_json_atomic
 from mmlang.keys import MASK, WORD
-from mmlang.memory import OwnedMemoryPeak, peak_resident_bytes
 from mmlang.language import VOCABULARY
+from mmlang.memory import OwnedMemoryPeak, peak_resident_bytes
 from mmlang.metrics import decode_sentences, sentence_text
 from mmlang.models import parameter_counts
-from mmlang.provenance import git_state, provenance
-from mmlang.reporting.commits import Commits
+from mmlang.provenance import Commits, git_state, provenance
+from mmlang.records import RESULTS_FILE
 from mmlang.visualize import accuracy_bars, confusion_matrix_figure, stamp_figure
 
-RESULTS_FILE = "results.json"
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
 
 

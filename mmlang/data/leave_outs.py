@@ -28,7 +28,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from mmlang.data.conditions import TEST_GENERALIZATION_V1, TEST_GENERALIZATION_V2, Condition
-from mmlang.language import Interaction
 from mmlang.seeding import stable_hash
 
 #: The four test objects in their C1 colours (every condition's colour table allows these).

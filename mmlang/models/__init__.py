@@ -4,7 +4,8 @@
 from mmlang.models.cores import GRUCore, LSTMCore, RecurrentCore, TransformerCore
 from mmlang.models.curriculum import MASK_NEURON_SLOTS, SlotCurriculum, all_slots, mask_words
 from mmlang.models.encoder_decoder import EncoderDecoderNetwork
-from mmlang.models.fusion import MODES, FusionNetwork, LanguageLearner, parameter_counts
+from mmlang.models.fusion import FusionNetwork
+from mmlang.models.learner import MODES, LanguageLearner, parameter_counts
 from mmlang.models.slots import SlotModularNetwork
 
 __all__ = [

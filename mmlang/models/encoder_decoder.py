@@ -26,7 +26,7 @@ from mmlang.language import NA, VOCABULARY
 from mmlang.metrics import decode_sentences
 from mmlang.models.cores import RecurrentCore
 from mmlang.models.encoders import Encoder
-from mmlang.models.fusion import MODES, Batch, LanguageLearner
+from mmlang.models.learner import MODES, Batch, LanguageLearner
 
 #: The logit of n/a on the frames before the sentence (others 0): a near-certain n/a.
 SILENT_LOGIT = 20.0

@@ -37,7 +37,7 @@ from torch.nn import functional as F
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, VOCABULARY
 from mmlang.models.cores import RecurrentCore
 from mmlang.models.encoders import Encoder
-from mmlang.models.fusion import LanguageLearner
+from mmlang.models.learner import LanguageLearner
 
 #: Word ids of each slot, in vocabulary order.
 SLOT_WORDS: tuple[tuple[int, ...], ...] = tuple(tuple(w for w, s in enumerate(SLOT_OF_WORD) if s == k) for k in range(len(SLOTS)))

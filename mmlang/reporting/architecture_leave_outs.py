@@ -23,12 +23,13 @@ from scipy import stats
 
 from mmlang.data.conditions import condition_label
 from mmlang.data.leave_outs import TEST, leave_out_of, role
-from mmlang.reporting.architecture_table import ARCHITECTURE_KEYS, BASELINE, CONDITIONS, row_of
-from mmlang.reporting.commits import Commits
+from mmlang.provenance import Commits
+from mmlang.records import BASELINE, differing_keys, load_runs, result_files, uses_joints
+from mmlang.reporting.architecture_table import ARCHITECTURE_KEYS, CONDITIONS, row_of
 from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, SEED, paired_test
-from mmlang.reporting.repeats import SIGNIFICANCE, differing_keys, load_runs, p_text
+from mmlang.reporting.repeats import SIGNIFICANCE, p_text
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import GENERALIZATION, MODE, result_files, uses_joints, visibility
+from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
 from mmlang.visualize import accuracy_heatmap
 
 

@@ -21,13 +21,12 @@ from omegaconf import OmegaConf
 from mmlang.data.conditions import COMPARISON_CONDITIONS, condition_label, in_study_order
 from mmlang.files import PROJECT_ROOT
 from mmlang.language import SLOTS
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, normalized_config, p_text, welch
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, seeds_of, visibility
+from mmlang.provenance import Commits
+from mmlang.records import BASELINE, architecture_of, differing_keys, load_runs, normalized_config, result_files
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, seeds_of, visibility
 from mmlang.visualize import accuracy_heatmap, stamp_figure
 
-#: The study's network: the baseline every architecture is tested against.
-BASELINE = "lstm"
 #: The comparison's conditions (those conf/comparison/small.yaml sweeps), in the table's column
 #: order: the study's.
 CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
@@ -35,11 +34,6 @@ CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
 TABLE_FILE, CSV_FILE, SUMMARY_FILE = "architecture_table.md", "architecture_table.csv", "architecture_summary.md"
 FIGURE_FILE, SLOTS_FIGURE_FILE = "architecture_generalization.png", "architecture_slots.png"
-
-
-def architecture_of(run: dict[str, Any]) -> str:
-    """A run's architecture label (``arch.name``; the grid's runs are the study's LSTM)."""
-    return (run["config"].get("arch") or {}).get("name", BASELINE)
 
 
 #: The learning rate every architecture's YAML trains with (conf/model/common/learner.yaml).

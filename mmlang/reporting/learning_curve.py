@@ -20,10 +20,11 @@ import matplotlib.pyplot as plt
 from scipy import stats
 
 from mmlang.data.conditions import condition_label
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import SIGNIFICANCE, Spread, differing_keys, load_runs, p_text, welch
+from mmlang.provenance import Commits
+from mmlang.records import differing_keys, load_runs, result_files, uses_joints
+from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import CONDITION_KEYS, MODE, result_files, seeds_of, uses_joints, visibility
+from mmlang.reporting.study_table import CONDITION_KEYS, MODE, seeds_of, visibility
 from mmlang.visualize import SERIES_COLOURS, save_figure
 
 #: The setting a curve varies: the first n episodes of the training split (null: all of them).

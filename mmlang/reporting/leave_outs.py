@@ -27,12 +27,12 @@ from scipy import stats
 
 from mmlang.data.conditions import STUDY_CONDITIONS
 from mmlang.data.leave_outs import GRID_LEAVE_OUTS, STUDY, leave_out_of
-from mmlang.reporting.commits import Commits
+from mmlang.provenance import Commits
+from mmlang.records import differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.findings import AGREES, CONTRADICTS, FINDINGS, UNDECIDED, judge, verdict_of
-from mmlang.reporting.repeats import SIGNIFICANCE, differing_keys, load_runs, p_text
+from mmlang.reporting.repeats import SIGNIFICANCE, p_text
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import (CONDITION_KEYS, GENERALIZATION, MODE, cell_label, result_files, study_order,
-                                          table_of, uses_joints, visibility)
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, cell_label, study_order, table_of, visibility
 from mmlang.reporting.variance import VarianceStudy
 from mmlang.visualize import accuracy_heatmap
 

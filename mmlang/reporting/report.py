@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import ClassVar
 
-from mmlang.reporting.commits import Commits
+from mmlang.provenance import Commits
 from mmlang.visualize import stamp_figure
 
 

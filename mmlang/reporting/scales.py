@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import ClassVar
 
 from mmlang.data.conditions import condition_label
+from mmlang.provenance import Commits
 from mmlang.reporting import findings
-from mmlang.reporting.commits import Commits
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, cell_label, study_order, visibility

@@ -6,7 +6,7 @@ set's per-slot accuracy (which word fails); plus two figures: generalization wit
 joints, and generalization per held-out interaction.
 
 Only runs of one grid are tabulated together: their configs may differ in the condition, the
-joint input, the seed and where they ran, nothing else (``mmlang.reporting.repeats``).
+joint input, the seed and where they ran, nothing else (``mmlang.records``).
 """
 
 from __future__ import annotations
@@ -22,8 +22,9 @@ from typing import Any
 from mmlang.data import conditions as naming
 from mmlang.data.conditions import STUDY_CONDITIONS, ConditionName, condition_label
 from mmlang.language import SLOTS
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import Spread, differing_keys, load_runs, summarize
+from mmlang.provenance import Commits
+from mmlang.records import differing_keys, load_runs, result_files, uses_joints
+from mmlang.reporting.repeats import Spread, summarize
 from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars, stamp_figure
 
 #: The language mode the study reports (the network's own words fed back).
@@ -50,11 +51,6 @@ MISSING = "missing"
 
 TABLE_FILES = ("study_table.md", "study_table.csv", "study_table.tex", "conditions.md")
 FIGURE_FILES = ("generalization_joints.png", "generalization_interactions.png")
-
-
-def uses_joints(config: dict[str, Any]) -> bool:
-    """Whether a run's (resolved) config gives the network the joint vector."""
-    return config["model"]["encoders"].get("joints") is not None
 
 
 @dataclass(frozen=True)
@@ -232,20 +228,6 @@ def study_order(key: tuple[str, bool]) -> tuple[bool, int]:
 def visibility(condition: str) -> str:
     """``v1`` or ``v2``: the first code of a condition's name."""
     return ConditionName.parse(condition).visibility
-
-
-def result_files(paths: Iterable[str | Path]) -> list[Path]:
-    """Every results.json under the given folders (searched recursively), and the given files."""
-    files: list[Path] = []
-    for path in map(Path, paths):
-        found = sorted(path.rglob("results.json")) if path.is_dir() else [path]
-        if not found:
-            raise FileNotFoundError(f"no results.json under {path}: pass folders of finished runs, "
-                                    "e.g. experiments/results/small")
-        files += found
-    if not files:
-        raise ValueError("no runs given: pass folders of finished runs, e.g. experiments/results/small")
-    return files
 
 
 def build_table(paths: Iterable[str | Path], metric: str = "sentence_acc") -> StudyTable:

@@ -21,12 +21,12 @@ from typing import Any, ClassVar
 
 from mmlang.data.conditions import DEV_TUNING_CONDITIONS, TUNING_CONDITIONS, condition_label
 from mmlang.data.leave_outs import DEV_GRID_LEAVE_OUTS, dev_generalization, leave_out_of
-from mmlang.reporting.architecture_table import BASELINE, DEFAULT_LR, architecture_of, learning_rate
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import differing_keys, load_runs
-from mmlang.reporting.report import TableAndFigure
+from mmlang.provenance import Commits
+from mmlang.records import BASELINE, architecture_of, differing_keys, load_runs, result_files, uses_joints
+from mmlang.reporting.architecture_table import DEFAULT_LR, learning_rate
 from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, result_files, uses_joints, visibility
+from mmlang.reporting.report import TableAndFigure
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, visibility
 from mmlang.visualize import accuracy_heatmap
 
 #: The one setting the trials vary.

@@ -30,10 +30,11 @@ import matplotlib.pyplot as plt
 from scipy import stats
 
 from mmlang.data.conditions import test_draw_name
-from mmlang.reporting.commits import Commits
-from mmlang.reporting.repeats import differing_keys, load_runs, p_text
+from mmlang.provenance import Commits
+from mmlang.records import differing_keys, load_runs, result_files
+from mmlang.reporting.repeats import p_text
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import MODE, result_files
+from mmlang.reporting.study_table import MODE
 from mmlang.visualize import SERIES_COLOURS, save_figure
 
 #: The settings the runs of one study vary.
