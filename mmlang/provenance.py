@@ -114,11 +114,16 @@ def machine() -> dict[str, Any]:
 
 
 def machine_label(recorded: dict[str, Any]) -> str:
-    """A ``machine()`` record in a few words: ``AMD EPYC, 2 cores, no GPU``."""
+    """A ``machine()`` record in a few words: ``AMD EPYC (family 26 model 2), 2 cores, no GPU``;
+    the family and model (the CPU's generation, which a name like ``AMD EPYC`` leaves open) where
+    the record has them."""
     gpus = recorded.get("gpus") or []
     names = sorted(set(gpus))
     gpu = f"{len(gpus)} GPU{'s' if len(gpus) > 1 else ''} ({', '.join(names)})" if gpus else "no GPU"
-    return f"{recorded.get('cpu') or 'CPU unknown'}, {recorded.get('cpu_cores', '?')} cores, {gpu}"
+    identity = recorded.get("cpu_identity") or {}
+    generation = (f" (family {identity['family']} model {identity['model']})"
+                  if identity.get("family") is not None and identity.get("model") is not None else "")
+    return f"{recorded.get('cpu') or 'CPU unknown'}{generation}, {recorded.get('cpu_cores', '?')} cores, {gpu}"
 
 
 def provenance(renderers: Iterable[str], code: dict[str, Any] | None = None) -> dict[str, Any]:

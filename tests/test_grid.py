@@ -216,7 +216,8 @@ def test_table_lists_the_commits_its_runs_were_made_with(fabricated: Path, tmp_p
     provenance = {("v1_c1_o4_a2", 0): {"commit": a, "dirty": False, "machine": vm, "date": "2026-12-14"},
                   ("v1_c1_o4_a2", 1): {"commit": a, "dirty": True, "machine": vm, "date": "2026-12-16"},
                   ("v1_c1_o4_a2", 2): {"commit": b, "dirty": False, "machine": {"cpu": "Xeon", "cpu_cores": 16,
-                                                                             "gpus": ["NVIDIA H100"]}},
+                                                                             "gpus": ["NVIDIA H100"],
+                                                                             "cpu_identity": {"family": "6", "model": "143"}}},
                   ("nojoints_v1_c1_o4_a2", 0): {"commit": b, "dirty": None, "branch": "main"},
                   ("v2_c6_o9_notx_a4", 0): {"commit": None, "dirty": None}}
     for (experiment, seed), recorded in provenance.items():
@@ -231,10 +232,10 @@ def test_table_lists_the_commits_its_runs_were_made_with(fabricated: Path, tmp_p
     assert markdown.endswith("\n\n" + "\n".join(listing) + "\n")
     assert markdown.index(listing[0]) > markdown.rindex("| **V1 C6, no joints** |")
     assert build_table([fabricated]).markdown().endswith("):\n\n- not recorded: 6 runs\n")
-    # Under the figures, in a line: the commits, the machines and the days (runs recorded
-    # without a day count their commit's, here unknown to git).
+    # Under the figures, in a line: the commits, the machines (with the CPU's generation where
+    # recorded) and the days (runs recorded without a day count their commit's, here unknown to git).
     assert table.commits.stamp() == (f"measured 6 runs at {b[:7]} (2), {a[:7]} (2, 1 dirty), no git checkout (1) · "
-                                     "AMD EPYC, 2 cores, no GPU (2); Xeon, 16 cores, 1 GPU (NVIDIA H100) (1) · "
+                                     "AMD EPYC, 2 cores, no GPU (2); Xeon (family 6 model 143), 16 cores, 1 GPU (NVIDIA H100) (1) · "
                                      "2026-12-14 to 2026-12-16 · 1 without provenance")
     assert build_table([fabricated]).commits.stamp() == "measured 6 runs · provenance not recorded"
 

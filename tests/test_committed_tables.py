@@ -1,0 +1,70 @@
+"""Every number the project reports comes from committed results: each committed table is what
+its registered command writes from the committed results.json files today, each generated
+block of a document is what the committed results give, and the README's prose quotes no
+measured number outside those blocks."""
+
+from __future__ import annotations
+
+import re
+import runpy
+from pathlib import Path
+
+import pytest
+
+from mmlang.reporting import documents
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rebuild_tool() -> dict:
+    return runpy.run_path(str(ROOT / "tools" / "rebuild_tables.py"))
+
+
+@pytest.mark.long
+def test_every_committed_table_is_what_its_command_writes_from_the_committed_results(tmp_path: Path) -> None:
+    tool = rebuild_tool()
+    tables = tool["registered"]()
+    registered = {ROOT / t.out for t in tables}
+    for folder in ("experiments/tables", "experiments/architectures/tables"):  # no table folder left out
+        for table_folder in (p for p in (ROOT / folder).iterdir() if p.is_dir()):
+            assert table_folder in registered, f"{table_folder.relative_to(ROOT)} is in no entry of experiments/tables.yaml"
+    problems = tool["differences"](tables, tmp_path)
+    assert not problems, "run `python tools/rebuild_tables.py` (and commit what it rewrites):\n" + "\n".join(problems)
+
+
+def test_the_documents_generated_blocks_are_what_the_committed_results_give() -> None:
+    assert not documents.stale_documents(), "run `python tools/rebuild_tables.py` (and commit what it rewrites)"
+
+
+def test_a_stale_block_is_rewritten_and_an_unknown_one_refused(tmp_path: Path) -> None:
+    readme = tmp_path / "README.md"
+    readme.write_text("Intro.\n\n<!-- generated: default_job -->\n| typed | 99.9 |\n<!-- end generated -->\n\nEnd.\n")
+    assert documents.stale_documents(tmp_path) == ["README.md"]
+    assert documents.write_documents(tmp_path) == [readme]
+    text = readme.read_text()
+    assert "99.9" not in text and text.startswith("Intro.\n\n<!-- generated: default_job -->\n| runs | seeds |")
+    assert text.endswith("<!-- end generated -->\n\nEnd.\n") and documents.stale_documents(tmp_path) == []
+    with pytest.raises(ValueError, match="generated block 'typed_numbers' has no writer; blocks: default_job, findings"):
+        documents.filled("<!-- generated: typed_numbers -->\n1.0\n<!-- end generated -->\n", "notes.md")
+
+
+#: A measured number: a decimal, a percentage, a p-value.
+MEASURED = re.compile(r"\d+\.\d+|\d+ ?%|p [=<>] ?0")
+
+
+def prose(markdown: str) -> str:
+    """``markdown`` without its generated blocks, code blocks, inline code and links' targets."""
+    markdown = documents.BLOCK.sub("", markdown)
+    markdown = re.sub(r"```.*?```", "", markdown, flags=re.S)
+    markdown = re.sub(r"`[^`\n]*`", "", markdown)
+    return re.sub(r"\]\([^)]*\)", "]", markdown)
+
+
+def test_the_readme_quotes_measured_numbers_only_from_generated_blocks() -> None:
+    found = [(n, line) for n, line in enumerate(prose((ROOT / "README.md").read_text()).splitlines(), 1)
+             if MEASURED.search(line)]
+    assert not found, ("README.md quotes measured numbers outside its generated blocks (put them in a block of "
+                       "mmlang/reporting/documents.py, or link the table that holds them): "
+                       + "; ".join(line.strip() for _, line in found))
+    assert MEASURED.search(prose("Generalization was 84.0 ± 2.2 % here.\n"))  # the check can fail
+    assert not MEASURED.search(prose("<!-- generated: findings -->\n84.0 %\n<!-- end generated -->\n"))
