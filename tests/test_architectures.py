@@ -195,6 +195,8 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
             run["config"]["arch"] = {"name": "better"}
             if condition == "v1_c1_o4_a4":
                 run["metrics"]["test_generalization_v1"]["free_running"]["sentence_acc"] += 0.3 + 0.01 * run["config"]["seed"]
+            else:  # validation lower by 20 points on V2-C6-O4
+                run["metrics"]["val_final"]["free_running"]["sentence_acc"] -= 0.2 + 0.01 * run["config"]["seed"]
             out = tmp_path / "better" / condition / seed_dir.name / "results.json"
             out.parent.mkdir(parents=True)
             out.write_text(json.dumps(run))
@@ -208,6 +210,12 @@ def test_architecture_table_tests_each_cell_against_the_lstm(tmp_path: Path) -> 
     assert f"Δ {100 * diff:+.1f}, {p_text(p)} *" in text and "missing" in text
     better = next(line for line in table.summary_markdown().splitlines() if line.startswith("| better |"))
     assert better.count("↑") == 1 and better.count("–") == len(CONDITIONS) - 2  # two conditions run
+    # Validation, what a choice of architecture may read, tested per cell the same way.
+    diff, p = table.welch("better", "v2_c6_o4_a4", "val")
+    assert diff == pytest.approx(-0.21, abs=0.01) and p < 0.05 and table.welch("better", "v1_c1_o4_a4", "val") == (0.0, 1.0)
+    validation = next(line for line in table.validation_markdown().splitlines() if line.startswith("| better |"))
+    assert validation.count(" *") == 1 and f"Δ {100 * diff:+.1f}, {p_text(p)} *" in validation
+    assert validation.endswith("| – |")  # a mean over the six conditions only where all six ran
     assert all(p.is_file() for p in table.write(tmp_path / "table"))
     duplicate = tmp_path / "better" / "v2_c6_o4_a4" / "seed_9" / "results.json"
     duplicate.parent.mkdir()

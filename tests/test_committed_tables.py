@@ -32,6 +32,7 @@ def test_every_committed_table_is_what_its_command_writes_from_the_committed_res
     assert not problems, "run `python tools/rebuild_tables.py` (and commit what it rewrites):\n" + "\n".join(problems)
 
 
+@pytest.mark.long
 def test_the_documents_generated_blocks_are_what_the_committed_results_give() -> None:
     assert not documents.stale_documents(), "run `python tools/rebuild_tables.py` (and commit what it rewrites)"
 
@@ -44,8 +45,24 @@ def test_a_stale_block_is_rewritten_and_an_unknown_one_refused(tmp_path: Path) -
     text = readme.read_text()
     assert "99.9" not in text and text.startswith("Intro.\n\n<!-- generated: default_job -->\n| runs | seeds |")
     assert text.endswith("<!-- end generated -->\n\nEnd.\n") and documents.stale_documents(tmp_path) == []
-    with pytest.raises(ValueError, match="generated block 'typed_numbers' has no writer; blocks: default_job, findings"):
+    with pytest.raises(ValueError, match="notes.md: generated block 'typed_numbers' has no writer; blocks: default_job, "):
         documents.filled("<!-- generated: typed_numbers -->\n1.0\n<!-- end generated -->\n", "notes.md")
+
+
+def test_a_quote_is_the_one_table_cell_it_names(tmp_path: Path) -> None:
+    table = tmp_path / "table.md"
+    table.write_text("| architecture | V1 | mean val |\n|---|---|---|\n| lstm | **80.5 ± 3.7** · p = 0.250 | 80.2 |\n"
+                     "| lstm (lr 0.003) | 3.0 | 4.0 |\n\nA note.\n")
+    text = ("The LSTM: <!--q table.md | lstm | V1 | p = ([0-9.]+) -->0.3<!--/q--> and "
+            "<!--q table.md | lstm | mean val -->typed<!--/q--> on average.\n")
+    assert documents.filled(text, "notes.md", tmp_path) == text.replace(">0.3<", ">0.250<").replace(">typed<", ">80.2<")
+    assert documents.quote("table.md | lstm | V1", tmp_path) == "80.5 ± 3.7 · p = 0.250"  # bold marks dropped
+    for ref, error in (("table.md | gru | V1", "0 rows of table.md with a 'V1' column hold \\['gru'\\]"),
+                       ("table.md | lstm | V2", "0 rows"), ("missing.md | lstm | V1", "missing.md is not a committed file"),
+                       ("table.md | lstm", "give `<file> | <row text> | <column>`"),
+                       ("table.md | lstm | V1 | val ([0-9]+)", "does not match the cell")):
+        with pytest.raises(ValueError, match=error):
+            documents.quote(ref, tmp_path)
 
 
 #: A measured number: a decimal, a percentage, a p-value.

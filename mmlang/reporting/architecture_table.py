@@ -33,6 +33,7 @@ CONDITIONS = in_study_order(COMPARISON_CONDITIONS)
 #: Besides the condition and places, runs of one architecture may differ in the architecture's label.
 ARCHITECTURE_KEYS = (*CONDITION_KEYS, "arch")
 TABLE_FILE, CSV_FILE, SUMMARY_FILE = "architecture_table.md", "architecture_table.csv", "architecture_summary.md"
+VALIDATION_FILE = "architecture_validation.md"
 FIGURE_FILE, SLOTS_FIGURE_FILE = "architecture_generalization.png", "architecture_slots.png"
 
 
@@ -76,12 +77,13 @@ class ArchitectureTable:
         """The baseline first, then the others alphabetically."""
         return sorted({a for a, _ in self.cells}, key=lambda a: (a != BASELINE, a))
 
-    def welch(self, arch: str, condition: str) -> tuple[float, float] | None:
-        """(difference of means, two-sided p) against the baseline, or None when not testable."""
+    def welch(self, arch: str, condition: str, spread: str = "generalization") -> tuple[float, float] | None:
+        """(difference of means, two-sided p) of a cell's ``spread`` (``generalization`` or
+        ``val``) against the baseline's, or None when not testable."""
         a, b = self.cells.get((arch, condition)), self.cells.get((BASELINE, condition))
         if arch == BASELINE or a is None or b is None:
             return None
-        return welch(a.generalization, b.generalization)
+        return welch(getattr(a, spread), getattr(b, spread))
 
     def _cell_text(self, arch: str, condition: str) -> str:
         cell = self.cells.get((arch, condition))
@@ -132,6 +134,27 @@ class ArchitectureTable:
             lines.append(f"| {arch} | {f'{params:,}' if params else 'n/a'} | " + " | ".join(cells) + " |")
         return "\n".join(lines) + "\n"
 
+    def validation_markdown(self) -> str:
+        """Validation (what a choice of architecture may read) per cell, tested against the
+        LSTM's, and each architecture's mean over the conditions it ran on all of."""
+        header = ["architecture", *(condition_label(c) for c in CONDITIONS), "mean val"]
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for arch in self.architectures:
+            cells = []
+            for condition in CONDITIONS:
+                cell = self.cells.get((arch, condition))
+                test = self.welch(arch, condition, "val")
+                cells.append("–" if cell is None else f"{cell.val.percent()} (n={len(cell.seeds)})" + (
+                    "" if test is None else f" · Δ {100 * test[0]:+.1f}, {p_text(test[1])}{' *' if test[1] < SIGNIFICANCE else ''}"))
+            vals = [self.cells[(arch, c)].val.mean for c in CONDITIONS if (arch, c) in self.cells]
+            mean = f"{100 * sum(vals) / len(vals):.1f}" if len(vals) == len(CONDITIONS) else "–"
+            lines.append(f"| {arch} | " + " | ".join(cells) + f" | {mean} |")
+        sizes = sorted({c.val.n for c in self.cells.values()})
+        lines += ["", "Cells: validation sentence accuracy (free-running, the final model), mean ± std over seeds (n); "
+                      "Δ: difference to the LSTM's mean in points, p: Welch's two-sided t-test over seeds; "
+                      f"* p < {SIGNIFICANCE}. Mean val: over the {len(CONDITIONS)} conditions, where all were run."]
+        return "\n".join(lines) + "\n"
+
     def csv(self) -> str:
         rows = ["architecture,condition,seeds,generalization_mean,generalization_std,val_mean,constant_mean,"
                 + ",".join(f"slot_{s}_mean" for s in SLOTS) + ",welch_p"]
@@ -171,9 +194,10 @@ class ArchitectureTable:
         (out / TABLE_FILE).write_text(self.markdown())
         (out / CSV_FILE).write_text(self.csv())
         (out / SUMMARY_FILE).write_text(self.summary_markdown())
+        (out / VALIDATION_FILE).write_text(self.validation_markdown())
         figures = [stamp_figure(figure, self.commits.stamp())
                    for figure in (self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE))]
-        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, *figures]
+        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, out / VALIDATION_FILE, *figures]
 
 
 def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterable[str | Path] = ()) -> ArchitectureTable:

@@ -7,9 +7,17 @@ A Markdown file holds a generated block as
     <!-- end generated -->
 
 and ``BLOCKS[<name>]`` writes what goes between the two lines, from the committed results.json
-files through the same reports as the tables. ``tools/rebuild_tables.py`` rewrites every block
-of ``DOCUMENTS`` (``--check`` lists the stale ones; tests/test_committed_tables.py fails on
-any), so a quoted number cannot drift from the runs it summarizes.
+files through the same reports as the tables. A number in a sentence is a quote of a committed
+table's cell,
+
+    <!--q experiments/tables/small/findings.md | V1 C6 O4 A4; V1 C6 O9-notX A4 | Welch -->p = 0.003<!--/q-->
+
+(the file, text that picks one row, the column's header, and optionally a regular expression
+whose first group is the part of the cell quoted); the reader sees the value only.
+``tools/rebuild_tables.py`` rewrites every block and quote of ``DOCUMENTS`` (``--check`` lists
+the stale ones; tests/test_committed_tables.py fails on any), and the committed tables are
+themselves rebuilt from the committed runs by that test, so a quoted number cannot drift from
+the runs it summarizes.
 """
 
 from __future__ import annotations
@@ -20,18 +28,20 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from mmlang.files import PROJECT_ROOT
+from mmlang.files import PROJECT_ROOT, read_json
 from mmlang.provenance import Commits, machine_label
 from mmlang.records import differing_keys, load_runs, result_files
 from mmlang.reporting.findings import AGREES, CONTRADICTS, FINDINGS, UNDECIDED, judge
 from mmlang.reporting.leave_outs import READINGS, UNTESTED, build_leave_out_study
-from mmlang.reporting.repeats import Spread
+from mmlang.reporting.repeats import Spread, p_text, welch
 from mmlang.reporting.study_table import MODE, StudyTable, build_table
 
 RESULTS = PROJECT_ROOT / "experiments" / "results"
-#: The documents that hold generated blocks (relative to the project root).
-DOCUMENTS = ("README.md",)
-BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+) -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
+#: The documents that hold generated blocks or quotes (relative to the project root).
+DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
+             "experiments/analysis/README.md", "experiments/reruns/README.md")
+BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+)(?: (?P<arg>\S+))? -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
+QUOTE = re.compile(r"(<!--q (?P<ref>[^>]*?) -->)(?P<value>[^<]*)(<!--/q-->)")
 
 #: The default experiment's committed runs: its three seeds on the comparison's machine, the
 #: same seeds rerun on a machine with another CPU (experiments/reruns/), and the main job from
@@ -147,22 +157,205 @@ def findings() -> str:
     return "\n".join(lines) + "\n"
 
 
-BLOCKS: dict[str, Callable[[], str]] = {"default_job": default_job, "findings": findings}
+#: The reruns on another CPU (experiments/reruns/) and the runs they repeat: (network, reruns, originals).
+RERUNS = (("default (spatial attention, lr 3e-3)", "experiments/reruns/small/spatial_attention_lr_0.003/v1_c6_o4_a4",
+           "experiments/architectures/tuning/small/spatial_attention/lr_0.003/v1_c6_o4_a4"),
+          ("the study's LSTM", "experiments/reruns/small/lstm/v1_c6_o4_a4", "experiments/results/small/v1_c6_o4_a4"))
+RERUN_SETS = (("val_final", "val"), ("test_constant_v1", "constant V1"), ("test_generalization_v1", "generalization V1"),
+              ("test_generalization_v2", "generalization V2"))
 
 
-def filled(text: str, where: str = "document") -> str:
-    """``text`` with every generated block rewritten; refuses a block no function writes."""
+def reruns() -> str:
+    """The default condition's runs repeated on a machine with another CPU: each network per
+    machine, the machine's effect (Welch, reruns against originals, per set) and both networks
+    pooled over the machines."""
+    def accuracy(runs: list[dict[str, Any]], set_name: str) -> Spread:
+        return Spread.of([r["metrics"][set_name][MODE]["sentence_acc"] for r in sorted(runs, key=lambda r: r["config"]["seed"])])
+
+    lines = ["| network | machine | runs | " + " | ".join(label for _, label in RERUN_SETS) + " |",
+             "|---|---|---|" + "---|" * len(RERUN_SETS)]
+    tests, pooled, everything = [], {}, []
+    for network, rerun_dir, original_dir in RERUNS:
+        groups = [load_runs(result_files([PROJECT_ROOT / d])) for d in (original_dir, rerun_dir)]
+        for runs in groups[1:]:
+            differ = differing_keys(groups[0][0], runs[0])
+            if differ:
+                raise ValueError(f"{rerun_dir} does not repeat {original_dir}: their configs differ in {differ[:5]}")
+        for runs in groups:
+            everything += runs
+            machine = (runs[0].get("provenance") or {}).get("machine") or {}
+            cells = []
+            for set_name, _ in RERUN_SETS:
+                spread = accuracy(runs, set_name)
+                per_seed = ", ".join(f"{100 * v:.1f}" for v in spread.values)
+                cells.append(f"{spread.percent()} ({per_seed})")
+            lines.append(f"| {network} | {machine_label(machine) if machine else 'not recorded'} | {len(runs)} | "
+                         + " | ".join(cells) + " |")
+        for set_name, label in RERUN_SETS:
+            test = welch(accuracy(groups[1], set_name), accuracy(groups[0], set_name))
+            tests.append((test[1], f"{network}, {label}"))
+        pooled[network] = groups[0] + groups[1]
+    smallest = min(tests)
+    (first, a), (second, b) = pooled.items()
+    pooled_tests = []
+    for set_name, label in RERUN_SETS:
+        x, y = accuracy(a, set_name), accuracy(b, set_name)
+        diff, pvalue = welch(x, y)
+        pooled_tests.append(f"{label} {x.percent()} against {y.percent()} ({p_text(pvalue)})")
+    lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds 0, 1, 2 (each seed's value in "
+              "brackets); 60 validation episodes, 250 per test set. The machine's effect, reruns against the runs "
+              f"they repeat (Welch, per network and set, {len(tests)} tests): smallest p = {smallest[0]:.3f} "
+              f"({smallest[1]}). Pooled over both machines ({len(a)} runs each), {first} against {second}: "
+              + "; ".join(pooled_tests) + f". Runs: {_provenance(Commits.of(everything))}."]
+    return "\n".join(lines) + "\n"
+
+
+#: The analysed runs whose learned slot gates the architecture README shows.
+GATED_ANALYSES = ("experiments/analysis/small/slots", "experiments/analysis/small/slots_mdl")
+
+
+def slot_gates() -> str:
+    """The learned gates (evaluation values) of each analysed slot-gated run: which modality each
+    word slot reads, from the committed analysis.json files (``internals.gates``)."""
+    from mmlang.language import SLOTS
+
+    lines = []
+    for folder in GATED_ANALYSES:
+        for file in sorted((PROJECT_ROOT / folder).rglob("analysis.json")):
+            analysis = read_json(file, "rerun tools/analyze.py on that run", required=("internals", "run"))
+            run = load_runs([PROJECT_ROOT / analysis["run"]])[0]
+            model = run["config"]["model"]
+            gated = [n for n in model["encoders"] if model["encoders"][n] is not None and n not in model["always_read"]]
+            if not lines:
+                lines = ["| run | " + " | ".join(f"{slot}/{m}" for slot in SLOTS for m in gated) + " |",
+                         "|---|" + "---|" * (len(SLOTS) * len(gated))]
+            gates = analysis["internals"]["gates"]
+            label = f"`{file.parent.relative_to(PROJECT_ROOT / 'experiments' / 'analysis')}`" + (
+                " (retrained)" if analysis.get("retrained") else "")
+            lines.append(f"| {label} | " + " | ".join(f"{g:.3f}" for row in gates for g in row) + " |")
+    lines += ["", "Gate values at evaluation (1: the slot reads that modality, 0: closed), from each analysed run's "
+                  "`analysis.json` (`internals.gates`); retrained: the analysis retrained the run from its recorded "
+                  "config and seed (its checkpoint was not kept; the file holds its metrics beside the recorded run's)."]
+    return "\n".join(lines) + "\n"
+
+
+#: The analyses whose retraining the analysis README describes.
+ANALYSES = "experiments/analysis/small"
+
+
+def retrained_shifts() -> str:
+    """How far a retrained network's metrics moved from the recorded run's, per architecture:
+    the largest shift on its own generalization set and on validation, with the run."""
+    from mmlang.data.conditions import ConditionName, condition_label
+
+    shifts: dict[str, list[tuple[float, str, float, float, str]]] = {}
+    for file in sorted((PROJECT_ROOT / ANALYSES).rglob("analysis.json")):
+        analysis = read_json(file, "rerun tools/analyze.py on that run", required=("sets", "condition"))
+        if not analysis.get("retrained"):
+            continue
+        condition = analysis["condition"].removeprefix("nojoints_")
+        generalization = f"test_generalization_{ConditionName.parse(condition).visibility}"
+        arch = file.relative_to(PROJECT_ROOT / ANALYSES).parts[0]
+        label = condition_label(condition) + (", no joints" if analysis["condition"].startswith("nojoints_") else "")
+        for set_name, kind in ((generalization, "generalization"), ("val_final", "val")):
+            acc = analysis["retrained"][set_name]["sentence_acc"]
+            shifts.setdefault(arch, []).append((abs(acc["retrained"] - acc["recorded"]), kind, acc["recorded"],
+                                                acc["retrained"], label))
+    lines = ["| architecture | retrained runs | largest shift, own generalization set | largest shift, val |",
+             "|---|---|---|---|"]
+    for arch, found in sorted(shifts.items()):
+        cells = []
+        for kind in ("generalization", "val"):
+            shift, _, recorded, retrained, label = max(f for f in found if f[1] == kind)
+            cells.append(f"{100 * shift:.1f} ({label}: {100 * recorded:.1f} recorded, {100 * retrained:.1f} retrained)")
+        lines.append(f"| {arch} | {len(found) // 2} | " + " | ".join(cells) + " |")
+    lines += ["", f"Free-running sentence accuracy (points); from each retrained analysis under `{ANALYSES}/` "
+                  "(`analysis.json`, `retrained`: the recorded run's metrics beside the retrained network's)."]
+    return "\n".join(lines) + "\n"
+
+
+def include(path: str) -> str:
+    """A committed table file's contents, whole (``<!-- generated: include <path> -->``): a
+    table shown in a document is the file, not a copy of it."""
+    file = PROJECT_ROOT / path
+    if not file.is_file() or file.suffix != ".md":
+        raise ValueError(f"include {path!r}: not a committed Markdown file under {PROJECT_ROOT}")
+    return file.read_text()
+
+
+#: The block writers: ``name`` (no argument) or ``name <argument>``.
+BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings": findings, "include": include,
+                                         "slot_gates": slot_gates, "reruns": reruns,
+                                         "retrained_shifts": retrained_shifts}
+
+
+def _markdown_rows(path: Path) -> list[tuple[list[str], list[str]]]:
+    """Every row of every Markdown table in ``path``, as ``(headers, cells)``."""
+    rows, header = [], None
+    for line in path.read_text().splitlines():
+        if not line.startswith("|"):
+            header = None
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if header is None:
+            header = cells
+        elif not all(set(c) <= set("-: ") for c in cells):
+            rows.append((header, cells))
+    return rows
+
+
+def quote(ref: str, root: Path = PROJECT_ROOT) -> str:
+    """The value a quote's reference names: ``<file> | <row text>[; <more row text>] | <column>
+    [| <regex>]``: the one row of the file's tables that has every row text as one of its cells and
+    has the column (the first of that header), that cell (bold marks dropped), or the regex's
+    first group in it (a regex cannot hold ``|``)."""
+    parts = [p.strip() for p in ref.split("|")]
+    if len(parts) not in (3, 4):
+        raise ValueError(f"quote {ref!r}: give `<file> | <row text> | <column>` and optionally `| <regex>`")
+    file, row_text, column = parts[:3]
+    path = root / file
+    if not path.is_file():
+        raise ValueError(f"quote {ref!r}: {file} is not a committed file")
+    needles = [n.strip() for n in row_text.split(";")]
+    rows = [(h, c) for h, c in _markdown_rows(path)
+            if column in h and all(n in (cell.replace("**", "") for cell in c) for n in needles)]
+    if len(rows) != 1:
+        raise ValueError(f"quote {ref!r}: {len(rows)} rows of {file} with a {column!r} column hold {needles}; "
+                         "name text that picks exactly one")
+    header, cells = rows[0]
+    cell = cells[header.index(column)].replace("**", "")
+    if len(parts) == 4:
+        found = re.search(parts[3], cell)
+        if not found:
+            raise ValueError(f"quote {ref!r}: {parts[3]!r} does not match the cell {cell!r}")
+        cell = found.group(1)
+    return cell
+
+
+def filled(text: str, where: str = "document", root: Path = PROJECT_ROOT) -> str:
+    """``text`` with every generated block and quote rewritten; refuses a block no function
+    writes and a quote that does not name one cell."""
     def body(match: re.Match) -> str:
         name = match["name"]
         if name not in BLOCKS:
             raise ValueError(f"{where}: generated block {name!r} has no writer; blocks: {', '.join(BLOCKS)}")
-        return match[1] + BLOCKS[name]() + match[4]
-    return BLOCK.sub(body, text)
+        try:
+            return match[1] + (BLOCKS[name](match["arg"]) if match["arg"] else BLOCKS[name]()) + match[5]
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"{where}: generated block {name!r}: {error}") from None
+
+    def value(match: re.Match) -> str:
+        try:
+            return match[1] + quote(match["ref"], root) + match[4]
+        except ValueError as error:
+            raise ValueError(f"{where}: {error}") from None
+    return QUOTE.sub(value, BLOCK.sub(body, text))
 
 
 def stale_documents(root: Path = PROJECT_ROOT) -> list[str]:
     """The documents whose generated blocks differ from what the committed results give now."""
-    return [name for name in DOCUMENTS if filled((root / name).read_text(), name) != (root / name).read_text()]
+    return [name for name in DOCUMENTS if (root / name).is_file()
+            and filled((root / name).read_text(), name, root) != (root / name).read_text()]
 
 
 def write_documents(root: Path = PROJECT_ROOT) -> list[Path]:
@@ -170,8 +363,10 @@ def write_documents(root: Path = PROJECT_ROOT) -> list[Path]:
     changed = []
     for name in DOCUMENTS:
         path = root / name
+        if not path.is_file():
+            continue
         text = path.read_text()
-        new = filled(text, name)
+        new = filled(text, name, root)
         if new != text:
             path.write_text(new)
             changed.append(path)
