@@ -18,7 +18,7 @@ probed at the same frames (``distractor``), beside the target's.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,8 +31,9 @@ from mmlang.language import SLOTS
 from mmlang.provenance import Commits
 from mmlang.records import architecture_of, uses_joints
 from mmlang.reporting.repeats import p_text
+from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import GENERALIZATION, MODE, cell_label, visibility
-from mmlang.visualize import SERIES_COLOURS, plt, save_figure, stamp_figure
+from mmlang.visualize import SERIES_COLOURS, plt, save_figure
 
 #: The correlation's fourth "factor": the least decodable of the three, per run.
 WEAKEST = "weakest"
@@ -105,7 +106,7 @@ def _grid(results: dict[str, Any]) -> str:
 
 
 @dataclass(frozen=True)
-class AnalysisSummary:
+class AnalysisSummary(TableAndFigure):
     runs: list[RunAnalysis]
 
     @property
@@ -179,12 +180,11 @@ class AnalysisSummary:
         fig.suptitle("does the state's content predict generalization? (blue: the study's LSTM)", fontsize=10)
         return save_figure(fig, path)
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / TABLE_FILE).write_text(self.markdown())
-        figures = (self.plot_knows_vs_says(out / SCATTER_FILE), self.plot_correlation(out / CORRELATION_FILE))
-        return [out / TABLE_FILE, *(stamp_figure(figure, self.commits.stamp()) for figure in figures)]
+    def tables(self) -> dict[str, str]:
+        return {TABLE_FILE: self.markdown()}
+
+    def figures(self) -> dict[str, Callable[[Path], Path]]:
+        return {SCATTER_FILE: self.plot_knows_vs_says, CORRELATION_FILE: self.plot_correlation}
 
 
 def summarize(paths: Iterable[str | Path]) -> AnalysisSummary:

@@ -11,7 +11,7 @@ large, consistent difference; a cell with fewer than two seeds on either side is
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,8 +24,9 @@ from mmlang.language import SLOTS
 from mmlang.provenance import Commits
 from mmlang.records import BASELINE, architecture_of, differing_keys, load_runs, normalized_config, result_files
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
+from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, seeds_of, visibility
-from mmlang.visualize import accuracy_heatmap, stamp_figure
+from mmlang.visualize import accuracy_heatmap
 
 #: The comparison's conditions (those conf/comparison/small.yaml sweeps), in the table's column
 #: order: the study's.
@@ -66,7 +67,7 @@ class ArchCell:
 
 
 @dataclass(frozen=True)
-class ArchitectureTable:
+class ArchitectureTable(TableAndFigure):
     cells: dict[tuple[str, str], ArchCell]
     parameters: dict[str, int | None]
     train_minutes: dict[str, Spread]
@@ -149,7 +150,6 @@ class ArchitectureTable:
             vals = [self.cells[(arch, c)].val.mean for c in CONDITIONS if (arch, c) in self.cells]
             mean = f"{100 * sum(vals) / len(vals):.1f}" if len(vals) == len(CONDITIONS) else "–"
             lines.append(f"| {arch} | " + " | ".join(cells) + f" | {mean} |")
-        sizes = sorted({c.val.n for c in self.cells.values()})
         lines += ["", "Cells: validation sentence accuracy (free-running, the final model), mean ± std over seeds (n); "
                       "Δ: difference to the LSTM's mean in points, p: Welch's two-sided t-test over seeds; "
                       f"* p < {SIGNIFICANCE}. Mean val: over the {len(CONDITIONS)} conditions, where all were run."]
@@ -188,16 +188,12 @@ class ArchitectureTable:
         return accuracy_heatmap(path, rows, self.architectures, values, texts,
                                 "generalization set: slot accuracy (% mean over seeds)")
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / TABLE_FILE).write_text(self.markdown())
-        (out / CSV_FILE).write_text(self.csv())
-        (out / SUMMARY_FILE).write_text(self.summary_markdown())
-        (out / VALIDATION_FILE).write_text(self.validation_markdown())
-        figures = [stamp_figure(figure, self.commits.stamp())
-                   for figure in (self.plot(out / FIGURE_FILE), self.plot_slots(out / SLOTS_FIGURE_FILE))]
-        return [out / TABLE_FILE, out / CSV_FILE, out / SUMMARY_FILE, out / VALIDATION_FILE, *figures]
+    def tables(self) -> dict[str, str]:
+        return {TABLE_FILE: self.markdown(), CSV_FILE: self.csv(), SUMMARY_FILE: self.summary_markdown(),
+                VALIDATION_FILE: self.validation_markdown()}
+
+    def figures(self) -> dict[str, Callable[[Path], Path]]:
+        return {FIGURE_FILE: self.plot, SLOTS_FIGURE_FILE: self.plot_slots}
 
 
 def build_architecture_table(comparison: Iterable[str | Path], baseline: Iterable[str | Path] = ()) -> ArchitectureTable:

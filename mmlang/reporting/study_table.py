@@ -14,7 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,8 @@ from mmlang.language import SLOTS
 from mmlang.provenance import Commits
 from mmlang.records import differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.repeats import Spread, summarize
-from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars, stamp_figure
+from mmlang.reporting.report import TableAndFigure
+from mmlang.visualize import BarSeries, accuracy_heatmap, grouped_accuracy_bars
 
 #: The language mode the study reports (the network's own words fed back).
 MODE = "free_running"
@@ -84,7 +85,7 @@ class Cell:
 
 
 @dataclass(frozen=True)
-class StudyTable:
+class StudyTable(TableAndFigure):
     """Every condition's cell, keyed by (condition, joints), and what the numbers are."""
 
     cells: dict[tuple[str, bool], Cell]
@@ -204,15 +205,11 @@ class StudyTable:
         return accuracy_heatmap(path, rows, list(self.held_out), values, texts,
                                 "generalization test set: sentence accuracy per held-out interaction (% mean ± std)")
 
-    def write(self, out_dir: str | Path) -> list[Path]:
-        """The four tables and the two figures (stamped with the runs' commits) into ``out_dir``."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        for name, text in zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex(), self.conditions_markdown())):
-            (out / name).write_text(text)
-        for figure in (self.plot_joints(out / FIGURE_FILES[0]), self.plot_interactions(out / FIGURE_FILES[1])):
-            stamp_figure(figure, self.commits.stamp())
-        return [out / name for name in (*TABLE_FILES, *FIGURE_FILES)]
+    def tables(self) -> dict[str, str]:
+        return dict(zip(TABLE_FILES, (self.markdown(), self.csv(), self.latex(), self.conditions_markdown())))
+
+    def figures(self) -> dict[str, Callable[[Path], Path]]:
+        return dict(zip(FIGURE_FILES, (self.plot_joints, self.plot_interactions)))
 
 
 def cell_label(condition: str, joints: bool) -> str:
