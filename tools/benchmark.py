@@ -487,10 +487,9 @@ def _measured_on(record: dict) -> str:
     from mmlang.provenance import machine_label
 
     origin = record["provenance"]
-    identity = origin["machine"]["cpu_identity"]
     dirty = " (with uncommitted changes)" if origin.get("dirty") else ""
-    return (f"commit {origin['commit'][:7]}{dirty}, {origin['date']}, {machine_label(origin['machine'])} "
-            f"(family {identity['family']}, model {identity['model']}), {record['threads']} threads, {record['load']}")
+    return (f"commit {origin['commit'][:7]}{dirty}, {origin['date']}, {machine_label(origin['machine'])}, "
+            f"{record['threads']} threads, {record['load']}")
 
 
 def kernels_table(record: dict) -> str:
