@@ -57,6 +57,21 @@ def commit_date(commit: str, root: Path = PROJECT_ROOT) -> str | None:
         return None
 
 
+@lru_cache(maxsize=None)
+def in_history(commit: str, root: Path = PROJECT_ROOT) -> bool | None:
+    """Whether ``commit`` is in the history of the checkout at ``root`` (an ancestor of HEAD);
+    False for a commit in no branch of it (amended or never pushed), None without git."""
+    try:
+        done = subprocess.run(["git", "-C", str(root), "merge-base", "--is-ancestor", commit, "HEAD"],
+                              capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if done.returncode in (0, 1) and not done.stderr.strip():
+        return done.returncode == 0
+    probe = subprocess.run(["git", "-C", str(root), "rev-parse", "--git-dir"], capture_output=True, timeout=30)
+    return False if probe.returncode == 0 else None
+
+
 def library_versions(names: Iterable[str] = LIBRARIES) -> dict[str, str | None]:
     """Installed versions (None for a library that is not installed)."""
     versions: dict[str, str | None] = {}
@@ -184,12 +199,14 @@ class Commits:
 
     def lines(self) -> list[str]:
         """One Markdown list item per commit (most runs first), then runs without a commit and
-        runs without a provenance: ``- `<hash>`: 12 runs (1 dirty)``, ``- not recorded: 90 runs``."""
+        runs without a provenance: ``- `<hash>`: 12 runs (1 dirty)``, ``- not recorded: 90 runs``;
+        a commit that is not in this checkout's history is named as such."""
         known = sorted((c for c in self.runs if c is not None), key=lambda c: (-self.runs[c], c))
         lines = []
         for commit in known:
             notes = [f"{self.dirty[commit]} dirty"] if self.dirty.get(commit) else []
             notes += [f"{self.unknown[commit]} with unknown dirty state"] if self.unknown.get(commit) else []
+            notes += ["in no branch of this repository"] if in_history(commit) is False else []
             lines.append(f"- `{commit}`: {_runs(self.runs[commit])}" + (f" ({', '.join(notes)})" if notes else ""))
         if None in self.runs:
             lines.append(f"- commit unknown (not run from a git checkout): {_runs(self.runs[None])}")

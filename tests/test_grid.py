@@ -11,6 +11,7 @@ import io
 import json
 import math
 import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -211,7 +212,9 @@ def test_table_lists_the_commits_its_runs_were_made_with(fabricated: Path, tmp_p
     numbers themselves do not depend on it."""
     runs = tmp_path / "runs"
     shutil.copytree(fabricated, runs)
-    a, b = "a" * 40, "0123456789abcdef0123456789abcdef01234567"
+    # a: a commit of this repository; b: one in no branch of it (amended, or never pushed)
+    a = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD~1"], capture_output=True, text=True, check=True).stdout.strip()
+    b = "0" * 39 + "1"  # sorts before any real hash: the listing order is fixed
     vm = {"cpu": "AMD EPYC", "cpu_cores": 2, "gpus": []}
     provenance = {("v1_c1_o4_a2", 0): {"commit": a, "dirty": False, "machine": vm, "date": "2026-12-14"},
                   ("v1_c1_o4_a2", 1): {"commit": a, "dirty": True, "machine": vm, "date": "2026-12-16"},
@@ -224,7 +227,7 @@ def test_table_lists_the_commits_its_runs_were_made_with(fabricated: Path, tmp_p
         file = runs / experiment / f"seed_{seed}" / "results.json"
         file.write_text(json.dumps(json.loads(file.read_text()) | {"provenance": recorded}))
     listing = ["Commits the runs were made with (results.json provenance; dirty: with uncommitted changes):", "",
-               f"- `{b}`: 2 runs (1 with unknown dirty state)", f"- `{a}`: 2 runs (1 dirty)",
+               f"- `{b}`: 2 runs (1 with unknown dirty state, in no branch of this repository)", f"- `{a}`: 2 runs (1 dirty)",
                "- commit unknown (not run from a git checkout): 1 run", "- not recorded: 1 run"]
     table = build_table([runs])
     assert table.rows() == build_table([fabricated]).rows()
