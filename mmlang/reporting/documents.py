@@ -275,12 +275,19 @@ def retrained_shifts() -> str:
 
 
 def include(path: str) -> str:
-    """A committed table file's contents, whole (``<!-- generated: include <path> -->``): a
-    table shown in a document is the file, not a copy of it."""
-    file = PROJECT_ROOT / path
+    """A committed table file's contents (``<!-- generated: include <path> -->``), or its k-th
+    table alone (``<path>#<k>``, from 1): a table shown in a document is the file, not a copy."""
+    name, _, part = path.partition("#")
+    file = PROJECT_ROOT / name
     if not file.is_file() or file.suffix != ".md":
         raise ValueError(f"include {path!r}: not a committed Markdown file under {PROJECT_ROOT}")
-    return file.read_text()
+    text = file.read_text()
+    if not part:
+        return text
+    tables = re.findall(r"(?:^\|.*\n)+", text, flags=re.M)
+    if not part.isdigit() or not 1 <= int(part) <= len(tables):
+        raise ValueError(f"include {path!r}: {name} has {len(tables)} tables; name one as #1 to #{len(tables)}")
+    return tables[int(part) - 1]
 
 
 #: The block writers: ``name`` (no argument) or ``name <argument>``.
