@@ -49,6 +49,19 @@ def test_a_stale_block_is_rewritten_and_an_unknown_one_refused(tmp_path: Path) -
         documents.filled("<!-- generated: typed_numbers -->\n1.0\n<!-- end generated -->\n", "notes.md")
 
 
+def test_an_included_table_is_the_committed_file_or_one_of_its_tables() -> None:
+    findings = ROOT / "experiments" / "tables" / "small" / "findings.md"
+    name = str(findings.relative_to(ROOT))
+    assert documents.include(name) == findings.read_text()
+    first, second = documents.include(f"{name}#1"), documents.include(f"{name}#2")
+    assert first.startswith("| finding | pairs |") and second.startswith("| finding | before |")
+    assert findings.read_text().startswith(first) and second in findings.read_text()
+    with pytest.raises(ValueError, match="has 2 tables; name one as #1 to #2"):
+        documents.include(f"{name}#3")
+    with pytest.raises(ValueError, match="not a committed Markdown file"):
+        documents.include("experiments/tables/small/study_table.csv")
+
+
 def test_a_quote_is_the_one_table_cell_it_names(tmp_path: Path) -> None:
     table = tmp_path / "table.md"
     table.write_text("| architecture | V1 | mean val |\n|---|---|---|\n| lstm | **80.5 ± 3.7** · p = 0.250 | 80.2 |\n"
