@@ -7,6 +7,7 @@ from functools import partial
 import lightning as L
 import pytest
 import torch
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from tensordict import TensorDict
 from torch import nn
@@ -16,7 +17,8 @@ from torch.utils.data import BatchSampler, DataLoader, RandomSampler, Sequential
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS, WORD_ID
 from mmlang.metrics import decode_sentences, sentence_match
 from helpers import PLUGINS, composed, config_arguments
-from mmlang.models import FusionNetwork, LSTMCore, SlotCurriculum, mask_words
+from test_architectures import fabricated_batch
+from mmlang.models import FusionNetwork, LSTMCore, ModalityDropout, SlotCurriculum, mask_words
 from mmlang.models.curriculum import MASK_NEURON_INDEX, MASK_NEURON_SLOTS
 from mmlang.models.encoders import (
     ConvEncoder,
@@ -375,3 +377,51 @@ def test_test_sets_need_names() -> None:
         trainer.test(model, [loader(data), loader(data)], verbose=False)
     trainer.test(model, loader(data), verbose=False)
     assert set(model.results) == {"test"}
+
+
+# --------------------------------------------------------------------------- modality dropout
+
+
+def test_modality_dropout_drops_at_most_one_stream_per_episode_at_its_rates() -> None:
+    dropout = ModalityDropout({"vision": 0.25, "joints": 0.1}, seed=0)
+    keep = dropout.draw(40_000)
+    assert set(keep) == {"vision", "joints"}
+    assert abs(1 - keep["vision"].float().mean().item() - 0.25) < 0.01
+    assert abs(1 - keep["joints"].float().mean().item() - 0.1) < 0.01
+    assert not (~keep["vision"] & ~keep["joints"]).any()  # never both
+    again = ModalityDropout({"vision": 0.25, "joints": 0.1}, seed=0)
+    state = again.state_dict()
+    first = again.draw(64)
+    again.load_state_dict(state)  # a resumed run continues the same draws
+    assert all(torch.equal(first[k], v) for k, v in again.draw(64).items())
+    for probs in ({"vision": 0.6, "joints": 0.5}, {"vision": 1.0}, {}):
+        with pytest.raises(ValueError, match="at most 1 in sum"):
+            ModalityDropout(probs, seed=0)
+
+
+def test_modality_dropout_zeroes_the_dropped_streams_in_training_and_evaluation_sees_both() -> None:
+    model = instantiate(composed("arch=modality_dropout", "experiment=tiny").model, _convert_="all")
+    batch = fabricated_batch(model, batch_size=16)
+    seen: list[dict[str, torch.Tensor]] = []
+    readout = model.readout
+    model.readout = lambda encoded, state: (seen.append({k: v.detach() for k, v in encoded.items()}), readout(encoded, state))[1]
+    model.modality_dropout = ModalityDropout({"vision": 0.4, "joints": 0.4}, seed=1)
+    expected = ModalityDropout({"vision": 0.4, "joints": 0.4}, seed=1).draw(16)
+    model.train()
+    model.training_step(batch, 0)
+    for name in ("vision", "joints"):
+        zero = seen[-1][name].flatten(1).abs().sum(dim=1) == 0
+        assert torch.equal(zero, ~expected[name]) and zero.any() and not zero.all()
+    assert seen[-1]["language"].flatten(1).abs().sum(dim=1).gt(0).all()  # the words are never dropped
+    checkpoint: dict = {}
+    model.on_save_checkpoint(checkpoint)  # an exact resume continues the same draws
+    following = model.modality_dropout.draw(16)
+    model.on_load_checkpoint(checkpoint)
+    assert all(torch.equal(following[k], v) for k, v in model.modality_dropout.draw(16).items())
+    model.eval()
+    model(batch)
+    assert all(seen[-1][n].flatten(1).abs().sum(dim=1).gt(0).all() for n in ("vision", "joints"))
+    cfg = composed("arch=modality_dropout", "experiment=tiny")
+    cfg.model.modality_dropout.probs = {"language": 0.2}
+    with pytest.raises(InstantiationException, match=r"modality_dropout names \['language'\]: choose among the model's perception"):
+        instantiate(cfg.model, _convert_="all")

@@ -6,6 +6,7 @@ from mmlang.models.curriculum import MASK_NEURON_SLOTS, SlotCurriculum, all_slot
 from mmlang.models.encoder_decoder import EncoderDecoderNetwork
 from mmlang.models.fusion import FusionNetwork
 from mmlang.models.learner import MODES, LanguageLearner, parameter_counts
+from mmlang.models.modality_dropout import ModalityDropout
 from mmlang.models.slots import SlotModularNetwork
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "GRUCore",
     "LSTMCore",
     "LanguageLearner",
+    "ModalityDropout",
     "RecurrentCore",
     "SlotModularNetwork",
     "SlotCurriculum",

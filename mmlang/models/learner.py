@@ -33,6 +33,7 @@ from mmlang.language import NA
 from mmlang.metrics import LanguageMetrics, decode_sentences, frame_accuracy
 from mmlang.models.curriculum import SlotCurriculum, all_slots, mask_words
 from mmlang.models.encoders import NO_WORD, Encoder
+from mmlang.models.modality_dropout import ModalityDropout
 
 MODES: tuple[str, ...] = ("free_running", "teacher_forced", "no_language")
 
@@ -57,6 +58,8 @@ class LanguageLearner(L.LightningModule):
         encoders: ``Encoder`` modules by name (a list is named "0", "1", ...). ``None`` entries
             are dropped, so a config removes a modality with ``encoders: {joints: null}``.
         curriculum: the training mask draws (the study's: 15/45/40 % for 1/2/3 slots).
+        modality_dropout: which encoders' outputs training drops for whole episodes, and how
+            often (``None``: none, the study's training).
         optimizer: builds the optimizer from the trainable parameters.
         scheduler: builds the LR scheduler from the optimizer (``None``: none); it is stepped
             each epoch on ``monitor``.
@@ -69,6 +72,7 @@ class LanguageLearner(L.LightningModule):
         self,
         encoders: Mapping[str, Encoder] | Sequence[Encoder],
         curriculum: SlotCurriculum,
+        modality_dropout: ModalityDropout | None,
         optimizer: Callable[[Iterable[nn.Parameter]], Optimizer],
         scheduler: Callable[[Optimizer], Any] | None,
         monitor: str,
@@ -87,6 +91,9 @@ class LanguageLearner(L.LightningModule):
             raise ValueError(f"{type(self).__name__} needs at least one encoder")
         self.encoders = nn.ModuleDict(named)
         self.curriculum = curriculum
+        self.modality_dropout = modality_dropout
+        #: The current training batch's ``{encoder: keep [B]}`` (empty outside a training step).
+        self._kept: dict[str, Tensor] = {}
         self.optimizer_factory, self.scheduler_factory, self.monitor = optimizer, scheduler, monitor
         self.val_modes, self.test_modes = _check_modes(val_modes), _check_modes(test_modes)
         if monitor not in self.epoch_metrics():
@@ -95,6 +102,8 @@ class LanguageLearner(L.LightningModule):
         self.test_set_names = list(test_set_names) if test_set_names is not None else None
         #: Encoders fed with the network's own words: stepped frame by frame when free-running.
         self.feedback_encoders = [n for n, e in named.items() if WORD_INPUT in e.in_keys]
+        if modality_dropout is not None:
+            modality_dropout.check(list(named), self.feedback_encoders)
         #: Computed metrics of the last evaluation of each set: ``results[set][mode][metric]``
         #: (scalars, ``interaction_acc/...`` and the ``confusion`` matrix). Filled at the end of
         #: each validation/test epoch, so callbacks read it in ``on_validation_end``/``on_test_end``.
@@ -179,9 +188,13 @@ class LanguageLearner(L.LightningModule):
         return {name: e.last_attention for name, e in self.encoders.items() if getattr(e, "last_attention", None) is not None}
 
     def _encode(self, name: str, batch: Batch, extra: Mapping[str, Tensor], frames: slice = slice(None)) -> Tensor:
-        """Run one encoder on its inputs: module-made ``extra`` keys, else batch entries at ``frames``."""
+        """Run one encoder on its inputs: module-made ``extra`` keys, else batch entries at
+        ``frames``; zeroed for the episodes whose stream this training step drops."""
         encoder = self.encoders[name]
-        return encoder(*[extra[k] if k in extra else batch[k][:, frames] for k in encoder.in_keys])
+        out = encoder(*[extra[k] if k in extra else batch[k][:, frames] for k in encoder.in_keys])
+        if name in self._kept:
+            out = out * self._kept[name].view(-1, *(1,) * (out.dim() - 1)).to(out.dtype)
+        return out
 
     @torch.no_grad()
     def predict_sentences(self, batch: Batch, mode: str = "free_running", slot_mask: Tensor | None = None) -> Tensor:
@@ -195,7 +208,12 @@ class LanguageLearner(L.LightningModule):
         mask = batch[MASK]
         slot_mask = self.curriculum.draw(mask.shape[0], self.device)
         target = mask_words(batch[WORD], slot_mask)
-        logits = self(batch, "teacher_forced", slot_mask)
+        if self.modality_dropout is not None:
+            self._kept = self.modality_dropout.draw(mask.shape[0], self.device)
+        try:
+            logits = self(batch, "teacher_forced", slot_mask)
+        finally:
+            self._kept = {}
         loss = F.cross_entropy(logits[mask], target[mask])
         # Under DDP each process logs its own batches' values: averaged over the processes.
         log = partial(self.log, on_step=True, on_epoch=True, batch_size=mask.shape[0], sync_dist=True)
@@ -248,10 +266,14 @@ class LanguageLearner(L.LightningModule):
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["curriculum"] = self.curriculum.state_dict()
+        if self.modality_dropout is not None:
+            checkpoint["modality_dropout"] = self.modality_dropout.state_dict()
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         if "curriculum" in checkpoint:
             self.curriculum.load_state_dict(checkpoint["curriculum"])
+        if self.modality_dropout is not None and "modality_dropout" in checkpoint:
+            self.modality_dropout.load_state_dict(checkpoint["modality_dropout"])
 
     # ----------------------------------------------------------------- evaluation
 

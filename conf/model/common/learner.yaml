@@ -11,6 +11,7 @@ curriculum:
   _target_: mmlang.models.SlotCurriculum
   active_probs: [0.15, 0.45, 0.40]   # exactly 1, 2, 3 active slots
   seed: null                         # null: torch.initial_seed() (set by seed_everything)
+modality_dropout: null   # whole-episode dropping of a stream in training (conf/arch/modality_dropout.yaml)
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
