@@ -279,7 +279,7 @@ def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_
     assert swept_jobs("grid=leave_outs") == [[f"experiment=grid/{e}", "seed=0", f"leave_out={n}", "grid=leave_outs"]
                                              for e in GRID_EXPERIMENTS for n in others]
     dev = [dict(o.split("=", 1) for o in job) for job in swept_jobs("comparison=dev_tuning")]
-    assert len(dev) == 5 * len(DEV_TUNING_CONDITIONS) * 2 * 3
+    assert len(dev) == 6 * len(DEV_TUNING_CONDITIONS) * 2 * 3  # 6 architectures, 2 dev leave-outs, 3 rates
     assert {j["leave_out"] for j in dev} == set(DEV_GRID_LEAVE_OUTS)
     test = [dict(o.split("=", 1) for o in job) for job in swept_jobs("comparison=leave_outs")]
     assert len(test) == 4 * 6 * 3 and {role(j["leave_out"]) for j in test} == {TEST}
