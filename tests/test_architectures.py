@@ -262,7 +262,8 @@ def test_architecture_table_lists_the_commits_of_its_runs(tmp_path: Path) -> Non
                              "provenance": {"commit": commit, "dirty": seed_dir.name == "seed_1"}})
     text = build_architecture_table([comparison], [grid]).markdown()
     assert text.endswith("\n\nCommits the runs were made with (results.json provenance; dirty: with uncommitted "
-                         f"changes):\n\n- `{commit}`: 3 runs (1 dirty)\n- not recorded: 18 runs\n")
+                         f"changes):\n\n- `{commit}`: 3 runs (1 dirty, in no branch of this repository)\n"
+                         "- not recorded: 18 runs\n")  # the made-up commit is in no branch
 
 
 def test_the_tuning_trials_give_every_architecture_the_same_budget() -> None:

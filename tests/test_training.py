@@ -242,7 +242,8 @@ def test_paths_are_anchored_at_the_project_root_from_any_folder(tmp_path: Path, 
 @pytest.mark.long
 def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_dir: Path,
                                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    """The README's example: subclasses outside mmlang, picked by a config _target_."""
+    """docs/extending.md's example (the README links it): subclasses outside mmlang, picked by a
+    config _target_."""
     monkeypatch.syspath_prepend(str(PLUGINS))
     cfg = compose_run(tmp_path, data_dir, "scale=tiny", "logger=csv", "+trainer.fast_dev_run=true",
                       "model.core._target_=feedforward_core.FeedForwardCore",
@@ -251,9 +252,9 @@ def test_researcher_core_and_encoder_from_their_own_files(tmp_path: Path, data_d
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["config"]["model"]["core"]["_target_"] == "feedforward_core.FeedForwardCore"
     assert results["config"]["model"]["encoders"]["vision"]["_target_"] == "edge_encoder.EdgeEncoder"
-    readme = (PLUGINS.parents[1] / "README.md").read_text()
+    extending = (PLUGINS.parents[1] / "docs" / "extending.md").read_text()
     code = (PLUGINS / "feedforward_core.py").read_text().split('"""', 2)[2].strip()
-    assert code in readme  # the README shows the file that this test trains with
+    assert code in extending  # the page shows the file that this test trains with
 
 
 @pytest.mark.long

@@ -14,8 +14,10 @@ form only (their pixels depend on the fonts). tests/test_committed_tables.py run
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import runpy
 import shlex
-import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -39,13 +41,20 @@ class Table:
     command: str
 
     def run(self, out: Path) -> list[Path]:
-        """Run the command with ``--out out``; the text files it wrote there."""
+        """Run the command with ``--out out`` (in this process, as ``python <tool> ...`` would,
+        its printout kept back); the text files it wrote there."""
         argv = shlex.split(self.command)
-        if not (ROOT / argv[0]).is_file():
+        tool = ROOT / argv[0]
+        if not tool.is_file():
             raise FileNotFoundError(f"{REGISTRY.name}: {argv[0]!r} is not a file under {ROOT}")
-        done = subprocess.run([sys.executable, *argv, "--out", str(out)], cwd=ROOT, capture_output=True, text=True)
-        if done.returncode:
-            raise RuntimeError(f"`{self.command}` failed (exit {done.returncode}):\n{done.stderr[-3000:]}")
+        saved, sys.argv = sys.argv, [str(tool), *argv[1:], "--out", str(out)]
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):
+                runpy.run_path(str(tool), run_name="__main__")
+        except SystemExit as error:
+            raise RuntimeError(f"`{self.command}` refused its arguments (exit {error.code})") from None
+        finally:
+            sys.argv = saved
         return sorted(p for p in out.iterdir() if p.suffix in TEXT_SUFFIXES)
 
 
