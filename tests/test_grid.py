@@ -375,7 +375,7 @@ def test_each_run_has_its_own_wandb_run_and_an_interrupted_one_resumes(in_clone:
     train_cli(*SWEEP)
     assert copies["v1_c6_o4_a4"].stat().st_mtime_ns == finished
     assert [p.name for p in (runs["v1_c6_o4_a4"] / "csv").iterdir()] == ["version_0"]  # no second training
-    assert "resumes from" in (runs["nojoints_v1_c6_o4_a4"] / "train.log").read_text()
+    assert "resuming from" in (runs["nojoints_v1_c6_o4_a4"] / "train.log").read_text()
     assert copies["nojoints_v1_c6_o4_a4"].is_file()
 
 
