@@ -34,7 +34,7 @@ from mmlang.records import differing_keys, load_runs, result_files
 from mmlang.reporting.findings import AGREES, CONTRADICTS, FINDINGS, UNDECIDED, judge
 from mmlang.reporting.leave_outs import READINGS, UNTESTED, build_leave_out_study
 from mmlang.reporting.repeats import Spread, p_text, welch
-from mmlang.reporting.study_table import MODE, StudyTable, build_table
+from mmlang.reporting.study_table import GENERALIZATION, MODE, StudyTable, build_table, cell_label, study_order, visibility
 
 RESULTS = PROJECT_ROOT / "experiments" / "results"
 #: The documents that hold generated blocks or quotes (relative to the project root).
@@ -239,6 +239,25 @@ def slot_gates() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The grid's runs and the three more seeds of some of its conditions (experiments/README.md).
+MORE_SEEDS = ("experiments/results/small", "experiments/results/small_more_seeds")
+
+
+def seed_halves() -> str:
+    """Generalization of each condition run on six seeds: seeds 0-2, seeds 3-5 and all six,
+    from the grid's and the more-seeds study's committed runs."""
+    more_dir = PROJECT_ROOT / MORE_SEEDS[1]
+    first_dirs = [PROJECT_ROOT / MORE_SEEDS[0] / d.name for d in sorted(more_dir.iterdir()) if d.is_dir()]
+    first, more, six = build_table(first_dirs), build_table([more_dir]), build_table([*first_dirs, more_dir])
+    lines = ["| condition | seeds 0-2 | seeds 3-5 | six seeds |", "|---|---|---|---|"]
+    for key in sorted(more.cells, key=study_order):
+        spreads = [t.spread(*key, GENERALIZATION.format(v=visibility(key[0]))) for t in (first, more, six)]
+        lines.append(f"| {cell_label(*key)} | " + " | ".join(f"{s.percent()}" for s in spreads) + " |")
+    lines += ["", f"Free-running sentence accuracy (%) on the generalization set, mean ± std over the seeds. Runs: "
+                  f"{_provenance(six.commits)}."]
+    return "\n".join(lines) + "\n"
+
+
 #: The analyses whose retraining the analysis README describes.
 ANALYSES = "experiments/analysis/small"
 
@@ -293,7 +312,8 @@ def include(path: str) -> str:
 #: The block writers: ``name`` (no argument) or ``name <argument>``.
 BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings": findings, "include": include,
                                          "slot_gates": slot_gates, "reruns": reruns,
-                                         "retrained_shifts": retrained_shifts}
+                                         "retrained_shifts": retrained_shifts,
+                                         "seed_halves": seed_halves}
 
 
 def _markdown_rows(path: Path) -> list[tuple[list[str], list[str]]]:
