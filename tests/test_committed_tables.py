@@ -98,3 +98,23 @@ def test_the_readme_quotes_measured_numbers_only_from_generated_blocks() -> None
                        + "; ".join(line.strip() for _, line in found))
     assert MEASURED.search(prose("Generalization was 84.0 ± 2.2 % here.\n"))  # the check can fail
     assert not MEASURED.search(prose("<!-- generated: findings -->\n84.0 %\n<!-- end generated -->\n"))
+
+
+@pytest.mark.parametrize("name", documents.TRACED_DOCUMENTS)
+def test_every_number_a_document_quotes_is_in_a_committed_source(name: str) -> None:
+    untraced = documents.untraced_numbers(name)
+    assert not untraced, (f"{name} quotes numbers that no generated block, quote or committed table linked "
+                          f"from their section holds (line, number): {untraced}")
+
+
+def test_a_number_is_traced_only_by_a_committed_table_its_section_links(tmp_path: Path) -> None:
+    table = tmp_path / "experiments" / "tables" / "small"
+    table.mkdir(parents=True)
+    (table / "table.md").write_text("| condition | gen |\n|---|---|\n| V1 | 84.0 ± 2.2 |\n")
+    (tmp_path / "experiments" / "tables.yaml").write_text("- out: experiments/tables/small\n  command: tools/make_table.py\n")
+    (tmp_path / "notes.md").write_text("84.0 is in the table\n")
+    (tmp_path / "doc.md").write_text(
+        "# Doc\n\nV1 gives 84.0 ± 2.2 % ([table](experiments/tables/small/table.md)).\n\n"
+        "## Elsewhere\n\nV1 gives 84.0 % and 91.5 % here ([notes](notes.md)).\n\n"
+        "## Quoted\n\n<!--q experiments/tables/small/table.md | V1 | gen -->84.0 ± 2.2<!--/q--> and `0.25`\n")
+    assert documents.untraced_numbers("doc.md", tmp_path) == [(7, "84.0"), (7, "91.5")]

@@ -4,6 +4,7 @@ project root), and the generated blocks of the documents (mmlang.reporting.docum
 
     python tools/rebuild_tables.py            # rewrite every committed table, figure and block in place
     python tools/rebuild_tables.py --check    # rebuild into a scratch folder and list what differs
+    python tools/rebuild_tables.py --untraced experiments/README.md   # its numbers no committed table holds
 
 --check compares the text files (Markdown, CSV, LaTeX: every number a table holds) byte for
 byte, lists a committed text file that no command writes and every document whose generated
@@ -25,7 +26,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from mmlang.reporting.documents import stale_documents, write_documents
+from mmlang.reporting.documents import TRACED_DOCUMENTS, stale_documents, untraced_numbers, write_documents
 
 ROOT = Path(__file__).resolve().parents[1]
 REGISTRY = ROOT / "experiments" / "tables.yaml"
@@ -91,13 +92,24 @@ def differences(tables: list[Table], scratch: Path) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--check", action="store_true", help="only list what differs (exit status 1 if anything)")
+    parser.add_argument("--untraced", nargs="+", metavar="DOCUMENT",
+                        help="list the measured numbers of these documents (paths from the project root) that no "
+                             "generated block, quote or committed table linked from their section holds")
     args = parser.parse_args()
+    if args.untraced:
+        found = [(name, *hit) for name in args.untraced for hit in untraced_numbers(name)]
+        for name, line, number in found:
+            print(f"{name}:{line}: {number}")
+        print(f"{len(found)} untraced numbers in {len(args.untraced)} documents")
+        sys.exit(1 if found else 0)
     tables = registered()
     if args.check:
         with tempfile.TemporaryDirectory(prefix="mmlang_tables_") as scratch:
             problems = differences(tables, Path(scratch))
         problems += [f"{name}: its generated blocks differ from what the committed results give now"
                      for name in stale_documents()]
+        problems += [f"{name}:{line}: {number} is in no generated block, quote or linked committed table"
+                     for name in TRACED_DOCUMENTS for line, number in untraced_numbers(name)]
         print("\n".join(problems) or f"all {len(tables)} table commands reproduce the committed tables")
         sys.exit(1 if problems else 0)
     for table in tables:

@@ -28,6 +28,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
+from omegaconf import OmegaConf
+
 from mmlang.files import PROJECT_ROOT, read_json
 from mmlang.provenance import Commits, machine_label
 from mmlang.records import differing_keys, load_runs, result_files
@@ -40,6 +42,9 @@ RESULTS = PROJECT_ROOT / "experiments" / "results"
 #: The documents that hold generated blocks or quotes (relative to the project root).
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
              "experiments/analysis/README.md", "experiments/reruns/README.md")
+#: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
+TRACED_DOCUMENTS = ("README.md", "experiments/reruns/README.md", "experiments/main_job/README.md",
+                    "docs/analysis.md", "docs/extending.md")
 BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+)(?: (?P<arg>\S+))? -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
 QUOTE = re.compile(r"(<!--q (?P<ref>[^>]*?) -->)(?P<value>[^<]*)(<!--/q-->)")
 
@@ -377,6 +382,58 @@ def filled(text: str, where: str = "document", root: Path = PROJECT_ROOT) -> str
         except ValueError as error:
             raise ValueError(f"{where}: {error}") from None
     return QUOTE.sub(value, BLOCK.sub(body, text))
+
+
+#: A measured number in prose: a decimal, or a whole percentage.
+MEASURED = re.compile(r"(?<![\w.])\d+\.\d+|(?<![\w.])\d+(?= ?%)")
+#: Committed records a benchmark writes (tests/test_docs.py checks the tables made from them).
+BENCHMARK_RECORDS = "docs/benchmarks"
+
+
+def committed_tables(root: Path = PROJECT_ROOT) -> list[Path]:
+    """The folders whose files are rebuilt from committed runs: every ``out`` of
+    experiments/tables.yaml, and the benchmark records."""
+    entries = OmegaConf.to_container(OmegaConf.load(root / "experiments" / "tables.yaml")) or []
+    return [(root / out).resolve() for out in {e["out"] for e in entries} | {BENCHMARK_RECORDS}]
+
+
+def _numbers(text: str) -> set[str]:
+    return set(re.findall(r"\d+(?:\.\d+)?", text))
+
+
+def _prose(text: str) -> str:
+    """``text`` with its quotes, code and links' targets blanked (lines kept)."""
+    def blank(match: re.Match) -> str:
+        return re.sub(r"[^\n]", " ", match[0])
+    for pattern in (QUOTE, re.compile(r"```.*?```", re.S), re.compile(r"`[^`\n]*`"), re.compile(r"\]\([^)]*\)")):
+        text = pattern.sub(blank, text)
+    return text
+
+
+def untraced_numbers(name: str, root: Path = PROJECT_ROOT) -> list[tuple[int, str]]:
+    """The measured numbers of document ``name``'s prose that no committed source holds, as
+    ``(line, number)``. A number is traced when it is in a generated block or a quote, or when a
+    committed table that its ``##`` section links (a file, or a folder's files, under
+    ``committed_tables``) holds it: every such table is rebuilt from the runs by
+    tests/test_committed_tables.py, so a sentence cannot quote what no run gave."""
+    path = root / name
+    text = BLOCK.sub(lambda m: re.sub(r"[^\n]", " ", m[0]), path.read_text())
+    tables = committed_tables(root)
+    untraced, line = [], 1
+    for section in re.split(r"(?m)^(?=##? )", text):
+        held: set[str] = set()
+        for target in re.findall(r"\]\(([^)#\s]+)", section):
+            linked = (path.parent / target).resolve()
+            if not any(linked == t or t in linked.parents or linked in t.parents for t in tables):
+                continue
+            files = [linked] if linked.is_file() else sorted(linked.rglob("*")) if linked.is_dir() else []
+            for file in files:
+                if file.suffix in (".md", ".json", ".csv") and any(t == file.parent or t in file.parents for t in tables):
+                    held |= _numbers(file.read_text())
+        for n, row in enumerate(_prose(section).splitlines(), line):
+            untraced += [(n, number) for number in MEASURED.findall(row) if number not in held]
+        line += section.count("\n")
+    return untraced
 
 
 def stale_documents(root: Path = PROJECT_ROOT) -> list[str]:
