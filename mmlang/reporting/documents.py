@@ -43,7 +43,8 @@ RESULTS = PROJECT_ROOT / "experiments" / "results"
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
              "experiments/analysis/README.md", "experiments/reruns/README.md")
 #: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
-TRACED_DOCUMENTS = ("README.md", "experiments/reruns/README.md", "experiments/main_job/README.md",
+TRACED_DOCUMENTS = ("README.md", "experiments/architectures/README.md", "experiments/reruns/README.md",
+                    "experiments/main_job/README.md", "docs/design.md", "docs/grid.md",
                     "docs/analysis.md", "docs/extending.md")
 BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+)(?: (?P<arg>\S+))? -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
 QUOTE = re.compile(r"(<!--q (?P<ref>[^>]*?) -->)(?P<value>[^<]*)(<!--/q-->)")
