@@ -30,6 +30,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
+from mmlang.data.conditions import ConditionName, condition_label
 from mmlang.files import PROJECT_ROOT, read_json
 from mmlang.provenance import Commits, machine_label
 from mmlang.records import differing_keys, load_runs, result_files
@@ -43,7 +44,8 @@ RESULTS = PROJECT_ROOT / "experiments" / "results"
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
              "experiments/analysis/README.md", "experiments/reruns/README.md")
 #: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
-TRACED_DOCUMENTS = ("README.md", "experiments/architectures/README.md", "experiments/reruns/README.md",
+TRACED_DOCUMENTS = ("README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
+                    "experiments/choices/README.md", "experiments/reruns/README.md",
                     "experiments/main_job/README.md", "docs/design.md", "docs/grid.md",
                     "docs/analysis.md", "docs/extending.md")
 BLOCK = re.compile(r"(<!-- generated: (?P<name>[a-z_]+)(?: (?P<arg>\S+))? -->\n)(?P<body>.*?)(<!-- end generated -->)", re.S)
@@ -264,6 +266,37 @@ def seed_halves() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: The analyses at the study's data size of the two C1-O9 conditions that differ in colour overlap.
+LARGE_ANALYSES = "experiments/analysis/large/lstm"
+#: The phases between which the held-out action's probe accuracy falls (``analysis.json``, ``probes``).
+FALL_PHASES = ("before_action", "before_object")
+
+
+def probe_falls() -> str:
+    """How far a linear probe's reading of the held-out action falls between the frame before
+    the action word and the frame before the object word, per analysed network at the study's
+    data size, with Welch's test X against notX over the first two seeds and over all."""
+    falls: dict[str, dict[int, float]] = {}
+    lines = ["| condition | seed | " + " | ".join(f"probe, {p.replace('_', ' ')}" for p in FALL_PHASES) + " | fall |",
+             "|---|---|---|---|---|"]
+    for file in sorted((PROJECT_ROOT / LARGE_ANALYSES).glob("*/seed_*/analysis.json")):
+        analysis = read_json(file, "rerun tools/analyze.py on that run", required=("probes",))
+        condition, seed = file.parts[-3], int(file.parts[-2].removeprefix("seed_"))
+        phases = analysis["probes"]["core"]["phases"]
+        before, after = (100 * phases[p]["action"]["accuracy"]["test_generalization_v1"] for p in FALL_PHASES)
+        falls.setdefault(condition, {})[seed] = before - after
+        lines.append(f"| {condition_label(condition)} | {seed} | {before:.1f} | {after:.1f} | {before - after:.1f} |")
+    x, notx = falls["v1_c1_o9_x_a4"], falls["v1_c1_o9_notx_a4"]
+    tests = []
+    for name, seeds in (("seeds 0-1", (0, 1)), (f"all {len(x) + len(notx)}", sorted(set(x) & set(notx)))):
+        _, p = welch(Spread.of([x[s] for s in seeds]), Spread.of([notx[s] for s in seeds]))
+        tests.append(f"{p_text(p)} over {name}")
+    lines += ["", "Accuracy (%) of the probe of the LSTM's state on the held-out action, generalization set "
+                  f"(`{LARGE_ANALYSES}/*/seed_*/analysis.json`, `probes`); Welch's test on the fall, X against "
+                  f"notX: {', '.join(tests)}."]
+    return "\n".join(lines) + "\n"
+
+
 #: The analyses whose retraining the analysis README describes.
 ANALYSES = "experiments/analysis/small"
 
@@ -271,7 +304,6 @@ ANALYSES = "experiments/analysis/small"
 def retrained_shifts() -> str:
     """How far a retrained network's metrics moved from the recorded run's, per architecture:
     the largest shift on its own generalization set and on validation, with the run."""
-    from mmlang.data.conditions import ConditionName, condition_label
 
     shifts: dict[str, list[tuple[float, str, float, float, str]]] = {}
     for file in sorted((PROJECT_ROOT / ANALYSES).rglob("analysis.json")):
@@ -318,7 +350,7 @@ def include(path: str) -> str:
 #: The block writers: ``name`` (no argument) or ``name <argument>``.
 BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings": findings, "include": include,
                                          "slot_gates": slot_gates, "reruns": reruns,
-                                         "retrained_shifts": retrained_shifts,
+                                         "retrained_shifts": retrained_shifts, "probe_falls": probe_falls,
                                          "seed_halves": seed_halves}
 
 
