@@ -44,7 +44,7 @@ RESULTS = PROJECT_ROOT / "experiments" / "results"
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
              "experiments/analysis/README.md", "experiments/reruns/README.md")
 #: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
-TRACED_DOCUMENTS = ("README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
+TRACED_DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
                     "experiments/choices/README.md", "experiments/reruns/README.md",
                     "experiments/main_job/README.md", "docs/design.md", "docs/grid.md",
                     "docs/analysis.md", "docs/extending.md")
@@ -266,6 +266,101 @@ def seed_halves() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _runs_of(folder: str, seeds: Iterable[int] | None = None) -> list[dict[str, Any]]:
+    """The committed runs under ``folder`` (the given seeds only, if any), in seed order."""
+    runs = sorted(load_runs(result_files([PROJECT_ROOT / folder])), key=lambda r: r["config"]["seed"])
+    return runs if seeds is None else [r for r in runs if r["config"]["seed"] in set(seeds)]
+
+
+def _spread(runs: list[dict[str, Any]], set_name: str, metric: str = "sentence_acc") -> Spread:
+    return Spread.of([r["metrics"][set_name][MODE][metric] for r in runs])
+
+
+def _versus(a: Spread, b: Spread) -> str:
+    """``a`` against ``b`` with their difference and Welch's p, as the tables print them."""
+    diff, p = welch(a, b)
+    return f"{a.percent()} against {b.percent()} ({100 * diff:+.1f}, {p_text(p)})"
+
+
+#: The 480-episode point of the learning curve and the small grid's runs of the same episodes.
+CURVE_480 = "experiments/results/large_learning_curve/v1_c6_o4_a4/train_480"
+SMALL_480 = (("the small grid", ("experiments/results/small/v1_c6_o4_a4",)),
+             ("the small grid rerun on another CPU", ("experiments/reruns/small/lstm/v1_c6_o4_a4",)),
+             ("both, pooled", ("experiments/results/small/v1_c6_o4_a4", "experiments/reruns/small/lstm/v1_c6_o4_a4")))
+
+
+def schedule_at_480() -> str:
+    """V1-C6-O4-A4's first 480 training episodes under the study's schedule (the learning
+    curve) against the small grid's runs of the same episodes: what the schedule alone moves."""
+    curve = _spread(_runs_of(CURVE_480), "test_generalization_v1")
+    lines = ["| runs of the same 480 episodes | runs | generalization V1 | large schedule against them |",
+             "|---|---|---|---|", f"| the study's schedule (learning curve) | {curve.n} | {curve.percent()} | |"]
+    for label, folders in SMALL_480:
+        small = _spread([r for f in folders for r in _runs_of(f)], "test_generalization_v1")
+        diff, p = welch(curve, small)
+        lines.append(f"| {label} | {small.n} | {small.percent()} | {100 * diff:+.1f} ({p_text(p)}) |")
+    lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds; Welch's two-sided test; the "
+                  "learning curve's test sets have 1000 episodes, the small grid's 250."]
+    return "\n".join(lines) + "\n"
+
+
+#: The large scale's C1-O9 pair that differs in colour overlap, with and without joints.
+LARGE = "experiments/results/large"
+X_NOTX = (("with joints", "v1_c1_o9_x_a4", "v1_c1_o9_notx_a4"),
+          ("without joints", "nojoints_v1_c1_o9_x_a4", "nojoints_v1_c1_o9_notx_a4"))
+
+
+def interactions_x_notx() -> str:
+    """Each held-out interaction's accuracy at the study's data size under X against notX: the
+    seeds 0-2 that suggested where the difference sits, the seeds 3-5 that test it, all six."""
+    interactions = sorted(k.removeprefix("interaction_acc/") for k in _runs_of(f"{LARGE}/v1_c1_o9_x_a4")[0]["metrics"]
+                          ["test_generalization_v1"][MODE] if k.startswith("interaction_acc/"))
+    lines = ["| interaction | joints | seeds 0-2: notX - X | seeds 3-5: notX - X | six seeds: notX against X |",
+             "|---|---|---|---|---|"]
+    for interaction in interactions:
+        metric = f"interaction_acc/{interaction}"
+        for joints, x, notx in X_NOTX:
+            cells = []
+            for seeds in ((0, 1, 2), (3, 4, 5), None):
+                a, b = (_spread(_runs_of(f"{LARGE}/{c}", seeds), "test_generalization_v1", metric) for c in (notx, x))
+                diff, p = welch(a, b)
+                cells.append(_versus(a, b) if seeds is None else f"{100 * diff:+.1f} ({p_text(p)})")
+            lines.append(f"| {interaction.replace('_', ' ')} | {joints} | " + " | ".join(cells) + " |")
+    lines += ["", "Accuracy (%) of the free-running sentence on each held-out interaction of the V1 generalization "
+                  f"set (1000 episodes), mean ± std over seeds (`{LARGE}/`); differences in points with Welch's "
+                  "two-sided test."]
+    return "\n".join(lines) + "\n"
+
+
+#: The large scale's C1-O9-notX runs under the default read-out and the whole frame's global average.
+READ_OUTS = (("grid of the table region (default), seeds 0-2", LARGE), ("whole frame, global average",
+                                                                        "experiments/results/large_pooled"))
+READ_OUT_SETS = (("train_final", "train"), ("val_final", "val"), ("test_generalization_v1", "generalization"))
+SLOTS = ("action", "colour", "object")
+
+
+def read_outs_large() -> str:
+    """The default read-out against the whole frame's global average at the study's data size,
+    on the same seeds 0-2, with and without joints: sentences and the slot that fails."""
+    lines = ["| read-out | joints | " + " | ".join(label for _, label in READ_OUT_SETS)
+             + " | generalization " + " / ".join(SLOTS) + " |", "|---|---|" + "---|" * (len(READ_OUT_SETS) + 1)]
+    tests = []
+    for joints, prefix in (("with", ""), ("without", "nojoints_")):
+        groups = [_runs_of(f"{folder}/{prefix}v1_c1_o9_notx_a4", (0, 1, 2)) for _, folder in READ_OUTS]
+        for (label, _), runs in zip(READ_OUTS, groups):
+            slots = " / ".join(f"{100 * _spread(runs, 'test_generalization_v1', f'slot_acc/{s}').mean:.1f}" for s in SLOTS)
+            lines.append(f"| {label} | {joints} | " + " | ".join(_spread(runs, s).percent() for s, _ in READ_OUT_SETS)
+                         + f" | {slots} |")
+        whole, grid = groups[1], groups[0]
+        found = [f"sentence {_versus(_spread(whole, 'test_generalization_v1'), _spread(grid, 'test_generalization_v1'))}"]
+        found += [f"{slot} slot {_versus(*(_spread(g, 'test_generalization_v1', f'slot_acc/{slot}') for g in (whole, grid)))}"
+                  for slot in ("action", "object")]
+        tests.append(f"{joints} joints: " + "; ".join(found))
+    lines += ["", "Free-running accuracy (%), mean ± std over seeds 0-2 (slots: means); the whole frame against "
+                  "the default on generalization (Welch, two-sided): " + ". ".join(tests) + "."]
+    return "\n".join(lines) + "\n"
+
+
 #: The analyses at the study's data size of the two C1-O9 conditions that differ in colour overlap.
 LARGE_ANALYSES = "experiments/analysis/large/lstm"
 #: The phases between which the held-out action's probe accuracy falls (``analysis.json``, ``probes``).
@@ -351,6 +446,8 @@ def include(path: str) -> str:
 BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings": findings, "include": include,
                                          "slot_gates": slot_gates, "reruns": reruns,
                                          "retrained_shifts": retrained_shifts, "probe_falls": probe_falls,
+                                         "schedule_at_480": schedule_at_480, "interactions_x_notx": interactions_x_notx,
+                                         "read_outs_large": read_outs_large,
                                          "seed_halves": seed_halves}
 
 
