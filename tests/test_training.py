@@ -129,6 +129,10 @@ def test_results_say_which_code_machine_and_phases_made_them(tmp_path: Path, dat
     assert 0 < results["parameters"]["trainable"] <= results["parameters"]["total"]
     # what the process owned, without the dataset pages it mapped, within its peak resident size
     assert 0.1 < results["peak_memory_gib"] <= results["peak_resident_gib"]
+    # the CPU it used against its wall time, and the machine's load: whether its timings were shared
+    cpu = results["cpu"]
+    assert 0 < cpu["seconds"] <= cpu["cores"] * cpu["wall_seconds"] * 1.05 and cpu["cores"] == os.cpu_count()
+    assert cpu["wall_seconds"] >= sum(results["seconds"].values()) and set(cpu["load_average"]) == {"1 min", "5 min", "15 min"}
 
 
 @pytest.mark.parametrize("override, message", [

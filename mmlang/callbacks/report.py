@@ -4,6 +4,8 @@ a printed table, confusion matrices and example sentences as pictures (and in wa
 from __future__ import annotations
 
 import math
+import os
+import resource
 import time
 from pathlib import Path
 from typing import Any
@@ -26,6 +28,12 @@ from mmlang.visualize import accuracy_bars, confusion_matrix_figure, stamp_figur
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
 
 
+
+def _cpu_seconds() -> float:
+    """User and system CPU seconds of this process and of its children that have ended."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
 class StudyReport(L.Callback):
     """Writes the run's results when ``trainer.test`` ends: every metric of every set and mode,
     example sentences, and what the run was, so one results.json says what was run on what.
@@ -46,6 +54,7 @@ class StudyReport(L.Callback):
         self.evaluated_checkpoint: str | None = None
         self.code = git_state()  # the commit the run started from: the checkout may move on while it runs
         self.memory = OwnedMemoryPeak()  # from here: data preparation, training and evaluation
+        self._clock = (time.perf_counter(), _cpu_seconds())
         self._fitted = False
         self._started = 0.0
 
@@ -111,7 +120,16 @@ class StudyReport(L.Callback):
             "epochs_trained": trainer.current_epoch if self._fitted else None,
             "peak_memory_gib": None if owned is None else owned / 2**30,
             "peak_resident_gib": peak_resident_bytes() / 2**30,
+            "cpu": self._cpu_use(),
         }
+
+    def _cpu_use(self) -> dict[str, Any]:
+        """The CPU time this run and its finished child processes (generation workers) used since
+        it started, its wall time, and the machine's load averages at the end: a run that used far
+        less than cores x wall shared the machine, and its timings say so."""
+        wall, cpu = time.perf_counter() - self._clock[0], _cpu_seconds() - self._clock[1]
+        return {"seconds": cpu, "wall_seconds": wall, "cores": os.cpu_count(),
+                "load_average": dict(zip(("1 min", "5 min", "15 min"), os.getloadavg()))}
 
     def table(self) -> str:
         """Plain-text table: one row per set and language mode."""
