@@ -42,7 +42,7 @@ from mmlang.reporting.study_table import GENERALIZATION, MODE, StudyTable, build
 RESULTS = PROJECT_ROOT / "experiments" / "results"
 #: The documents that hold generated blocks or quotes (relative to the project root).
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
-             "experiments/analysis/README.md", "experiments/reruns/README.md")
+             "experiments/analysis/README.md", "experiments/reruns/README.md", "docs/performance.md")
 #: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
 TRACED_DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
                     "experiments/choices/README.md", "experiments/reruns/README.md",
@@ -107,6 +107,36 @@ def default_job() -> str:
     lines += ["", "Free-running sentence accuracy (%), mean ± std over the runs (min–max); episodes per set: "
               + ", ".join(f"{label} {sizes[s]}" for s, label in DEFAULT_JOB_SETS) + ". "
               + f"Runs: {', '.join(f'`{p}/`' for p in DEFAULT_JOB_RUNS)}; {_provenance(Commits.of(runs))}."]
+    return "\n".join(lines) + "\n"
+
+
+#: The phases of a run's wall time in results.json ``seconds``.
+PHASES = ("data", "features", "training", "evaluation")
+
+
+def _minutes(seconds: float | None) -> str:
+    return "–" if seconds is None else f"{int(seconds // 60)} min {round(seconds % 60):02d} s"
+
+
+def main_job_timings() -> str:
+    """The main job's runs from fresh clones (experiments/main_job/): its wall time per phase,
+    how much of the machine it had (its CPU time over cores x wall, where recorded) and what it
+    gave, one row a run."""
+    folder = PROJECT_ROOT / DEFAULT_JOB_RUNS[0]
+    lines = ["| run | machine | " + " | ".join(PHASES) + " | CPU share | " + " | ".join(l for _, l in DEFAULT_JOB_SETS[:3])
+             + " |", "|---|---|" + "---|" * (len(PHASES) + 1 + 3)]
+    for file in result_files([folder]):
+        run = load_runs([file])[0]
+        cpu = run.get("cpu")
+        share = f"{100 * cpu['seconds'] / (cpu['cores'] * cpu['wall_seconds']):.0f} %" if cpu else "not recorded"
+        machine = machine_label(run["provenance"]["machine"])
+        lines.append(f"| `{file.parent.name}` | {machine} | " + " | ".join(_minutes(run["seconds"].get(p)) for p in PHASES)
+                     + f" | {share} | " + " | ".join(f"{100 * run['metrics'][s][MODE]['sentence_acc']:.1f}"
+                                                     for s, _ in DEFAULT_JOB_SETS[:3]) + " |")
+    lines += ["", "Wall time per phase (results.json `seconds`; set-up and start-up not included), the share of the "
+                  "machine's cores the run's processes used over its wall time (below the whole machine: other work "
+                  "shared it), free-running sentence accuracy (%). Runs: "
+                  f"`{DEFAULT_JOB_RUNS[0]}/<day>_<commit>/results.json`."]
     return "\n".join(lines) + "\n"
 
 
@@ -447,7 +477,7 @@ BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings":
                                          "slot_gates": slot_gates, "reruns": reruns,
                                          "retrained_shifts": retrained_shifts, "probe_falls": probe_falls,
                                          "schedule_at_480": schedule_at_480, "interactions_x_notx": interactions_x_notx,
-                                         "read_outs_large": read_outs_large,
+                                         "read_outs_large": read_outs_large, "main_job_timings": main_job_timings,
                                          "seed_halves": seed_halves}
 
 
