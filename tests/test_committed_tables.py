@@ -118,3 +118,13 @@ def test_a_number_is_traced_only_by_a_committed_table_its_section_links(tmp_path
         "## Elsewhere\n\nV1 gives 84.0 % and 91.5 % here ([notes](notes.md)).\n\n"
         "## Quoted\n\n<!--q experiments/tables/small/table.md | V1 | gen -->84.0 ± 2.2<!--/q--> and `0.25`\n")
     assert documents.untraced_numbers("doc.md", tmp_path) == [(7, "84.0"), (7, "91.5")]
+
+
+def test_a_benchmark_block_names_a_table_and_records_that_exist() -> None:
+    from mmlang.reporting.benchmarks import benchmark_table
+
+    assert "| pinned (default) | AVX2 |" in benchmark_table("kernels:kernels")
+    with pytest.raises(ValueError, match="tables: kernels, backbone, generation, workers, profile"):
+        benchmark_table("speed:kernels")
+    with pytest.raises(ValueError, match="no record nowhere.json .*--record docs/benchmarks/<record>.json"):
+        benchmark_table("generation:nowhere")

@@ -32,8 +32,8 @@ backbone: the default frozen backbone's read-out in PyTorch eager, torch.compile
     set-up time, how far each one's fp16 features lie from eager's and their digest (run it again
     with MMLANG_NATIVE_KERNELS=1 to see which runtimes the kernel pin reaches).
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl; --record FILE
-also writes one with its provenance (the files under docs/benchmarks/ that docs/performance.md
-quotes, checked by tests/test_docs.py).
+also writes one with its provenance (the files under docs/benchmarks/ whose tables
+docs/performance.md shows as generated blocks: mmlang/reporting/benchmarks.py).
 """
 
 from __future__ import annotations
@@ -480,53 +480,6 @@ def bench_backbone(size: tuple[int, int], episodes: int) -> dict:
                        f"{name}_features_digest": hashlib.blake2b(features[name].numpy().tobytes(), digest_size=8).hexdigest()})
     result["kernels"] = kernels.identity()
     return result
-
-
-def _measured_on(record: dict) -> str:
-    """A recorded result's commit, day, machine and load, as the tables' caption says them."""
-    from mmlang.provenance import machine_label
-
-    origin = record["provenance"]
-    dirty = " (with uncommitted changes)" if origin.get("dirty") else ""
-    return (f"commit {origin['commit'][:7]}{dirty}, {origin['date']}, {machine_label(origin['machine'])}, "
-            f"{record['threads']} threads, {record['load']}")
-
-
-def kernels_table(record: dict) -> str:
-    """The markdown table docs/performance.md shows for a ``kernels --record`` file."""
-    same = {True: "same bytes", False: "differ"}
-    rows = [f"Measured at {_measured_on(record)}:", "",
-            "| | ATen capability | threads | backbone frames/s | training steps/s | features as pinned | weights as pinned |",
-            "|---|---|---|---|---|---|---|"]
-    for name, label, threads in (("pinned", "pinned (default)", record["threads"]),
-                                 ("native", "native (`MMLANG_NATIVE_KERNELS=1`)", record["threads"]),
-                                 ("pinned_1_thread", "pinned, `OMP_NUM_THREADS=1`", 1)):
-        kind = name.removeprefix("pinned_") if name != "pinned" else None
-        same_cells = ("", "") if kind is None else (same[record[f"same_features_{kind}"]], same[record[f"same_weights_{kind}"]])
-        rows.append(f"| {label} | {record[name + '_capability']} | {threads} | {record[name + '_backbone_frames_per_s']:.0f} | "
-                    f"{record[name + '_train_steps_per_s']:.1f} | {same_cells[0]} | {same_cells[1]} |")
-    rows.append(f"| pinned / native | | | {record['pinned_over_native_backbone_frames_per_s']:.2f} | "
-                f"{record['pinned_over_native_train_steps_per_s']:.2f} | | |")
-    return "\n".join(rows)
-
-
-def backbone_table(pinned: dict, native: dict) -> str:
-    """The markdown table docs/performance.md shows for two ``backbone --record`` files: run as
-    mmlang runs (kernels pinned) and with ``MMLANG_NATIVE_KERNELS=1``."""
-    rows = [f"Pinned: {_measured_on(pinned)}; native: {_measured_on(native)}. The read-out: "
-            f"{pinned['gflops_per_frame']:.3f} GFLOP a frame ({pinned['network_input']} network input); "
-            f"ceiling {pinned['ceiling_frames_per_s']:.0f} frames/s (the cores' fp32 matrix-product peak, "
-            f"{pinned['native_peak_gflops']:.0f} GFLOP/s, over it); the shared crop, normalising and resizing: "
-            f"{pinned['preprocess_frames_per_s']:.0f} frames/s.", "",
-            "| runtime | frames/s (pinned) | / eager | / ceiling | set-up s | max abs difference from eager (fp16) | "
-            "values differing | native kernels change its bytes |",
-            "|---|---|---|---|---|---|---|---|"]
-    for name in ("eager", "torch_compile", "onnxruntime", "openvino"):
-        moved = "yes" if pinned[f"{name}_features_digest"] != native[f"{name}_features_digest"] else "no"
-        rows.append(f"| {name} | {pinned[name + '_frames_per_s']:.0f} | {pinned[name + '_over_eager']:.2f} | "
-                    f"{pinned[name + '_of_ceiling']:.2f} | {pinned[name + '_setup_s']:.0f} | "
-                    f"{pinned[name + '_max_abs_difference']:.2g} | {100 * pinned[name + '_share_of_values_differing']:.2f} % | {moved} |")
-    return "\n".join(rows)
 
 
 def main() -> None:

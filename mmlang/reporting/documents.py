@@ -34,6 +34,7 @@ from mmlang.data.conditions import ConditionName, condition_label
 from mmlang.files import PROJECT_ROOT, read_json
 from mmlang.provenance import Commits, machine_label
 from mmlang.records import differing_keys, load_runs, result_files
+from mmlang.reporting.benchmarks import RECORDS_DIR, benchmark_table
 from mmlang.reporting.findings import AGREES, CONTRADICTS, FINDINGS, UNDECIDED, judge
 from mmlang.reporting.leave_outs import READINGS, UNTESTED, build_leave_out_study
 from mmlang.reporting.repeats import Spread, p_text, welch
@@ -478,6 +479,7 @@ BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings":
                                          "retrained_shifts": retrained_shifts, "probe_falls": probe_falls,
                                          "schedule_at_480": schedule_at_480, "interactions_x_notx": interactions_x_notx,
                                          "read_outs_large": read_outs_large, "main_job_timings": main_job_timings,
+                                         "benchmark": benchmark_table,
                                          "seed_halves": seed_halves}
 
 
@@ -546,15 +548,13 @@ def filled(text: str, where: str = "document", root: Path = PROJECT_ROOT) -> str
 
 #: A measured number in prose: a decimal, or a whole percentage.
 MEASURED = re.compile(r"(?<![\w.])\d+\.\d+|(?<![\w.])\d+(?= ?%)")
-#: Committed records a benchmark writes (tests/test_docs.py checks the tables made from them).
-BENCHMARK_RECORDS = "docs/benchmarks"
 
 
 def committed_tables(root: Path = PROJECT_ROOT) -> list[Path]:
     """The folders whose files are rebuilt from committed runs: every ``out`` of
     experiments/tables.yaml, and the benchmark records."""
     entries = OmegaConf.to_container(OmegaConf.load(root / "experiments" / "tables.yaml")) or []
-    return [(root / out).resolve() for out in {e["out"] for e in entries} | {BENCHMARK_RECORDS}]
+    return [(root / out).resolve() for out in {e["out"] for e in entries} | {RECORDS_DIR}]
 
 
 def _numbers(text: str) -> set[str]:
