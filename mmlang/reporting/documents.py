@@ -141,6 +141,39 @@ def main_job_timings() -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Below this, a run's data or features phase only found what an earlier run made.
+MADE_SECONDS = 1.0
+
+
+def _range(values: list[float], unit: Callable[[float], str]) -> str:
+    return "–" if not values else unit(min(values)) if min(values) == max(values) else f"{unit(min(values))} – {unit(max(values))}"
+
+
+def run_costs(folder: str) -> str:
+    """What the runs of each experiment under ``folder`` cost, from their results.json: data and
+    features where a run made them (the first run of a condition; later runs reuse them),
+    training and evaluation over the runs, and the peak memory: resident (mapped dataset pages
+    included; what older records call ``peak_memory_gib``) and owned where recorded."""
+    lines = ["| experiment | runs | data | features | training | evaluation | peak resident | peak owned |",
+             "|---|---|---|---|---|---|---|---|"]
+    runs_of: dict[str, list[dict[str, Any]]] = {}
+    for file in result_files([PROJECT_ROOT / folder]):
+        runs_of.setdefault(file.parent.parent.name, []).append(load_runs([file])[0])
+    everything = []
+    for experiment, runs in sorted(runs_of.items()):
+        everything += runs
+        phase = {p: [r["seconds"][p] for r in runs if (r["seconds"].get(p) or 0) > MADE_SECONDS] for p in PHASES}
+        resident = [r.get("peak_resident_gib", r.get("peak_memory_gib")) for r in runs]
+        owned = [r["peak_memory_gib"] for r in runs if "peak_resident_gib" in r and r.get("peak_memory_gib") is not None]
+        gib = lambda v: f"{v:.1f} GiB"  # noqa: E731
+        lines.append(f"| {experiment} | {len(runs)} | " + " | ".join(_range(phase[p], _minutes) for p in PHASES)
+                     + f" | {_range([v for v in resident if v is not None], gib)} | {_range(owned, gib) if owned else 'not recorded'} |")
+    lines += ["", "Wall time per phase over the runs (min – max; data and features only where a run made them: the "
+                  f"others reused them, or they were made by `tools/generate.py` beforehand). Runs: `{folder}/`; "
+                  f"{_provenance(Commits.of(everything))}."]
+    return "\n".join(lines) + "\n"
+
+
 def _provenance(commits: Commits) -> str:
     """Where runs came from, in a few words: ``39 runs at 18 commits on AMD EPYC, ... (39), 2026-12-17``."""
     recorded = sum(commits.runs.values())
@@ -479,7 +512,7 @@ BLOCKS: dict[str, Callable[..., str]] = {"default_job": default_job, "findings":
                                          "retrained_shifts": retrained_shifts, "probe_falls": probe_falls,
                                          "schedule_at_480": schedule_at_480, "interactions_x_notx": interactions_x_notx,
                                          "read_outs_large": read_outs_large, "main_job_timings": main_job_timings,
-                                         "benchmark": benchmark_table,
+                                         "benchmark": benchmark_table, "run_costs": run_costs,
                                          "seed_halves": seed_halves}
 
 
