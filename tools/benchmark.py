@@ -6,6 +6,7 @@
     python tools/benchmark.py profile --size 128x72 --episodes 40
     python tools/benchmark.py kernels --size 128x72 --episodes 12 --epochs 40
     python tools/benchmark.py backbone --size 128x72 --episodes 13     # pip install -e '.[bench]'
+    python tools/benchmark.py suite --tier fast
 
 generation: recorded interactions (physics, IK, rendering), rendering in step and overlapped
     with the next frame's simulation, vs a render-only loop of the same scene at the same size
@@ -31,6 +32,8 @@ backbone: the default frozen backbone's read-out in PyTorch eager, torch.compile
     (its FLOPs per frame over the cores' matrix-product peak, measured with native kernels),
     set-up time, how far each one's fp16 features lie from eager's and their digest (run it again
     with MMLANG_NATIVE_KERNELS=1 to see which runtimes the kernel pin reaches).
+suite: the wall time of a test tier (the fast tier of the edit loop, or the full suite the README's
+    test command runs) in a fresh pytest process, with how many tests passed, failed, were skipped.
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl; --record FILE
 also writes one with its provenance (the files under docs/benchmarks/ whose tables
 docs/performance.md shows as generated blocks: mmlang/reporting/benchmarks.py).
@@ -482,14 +485,35 @@ def bench_backbone(size: tuple[int, int], episodes: int) -> dict:
     return result
 
 
+#: The test tiers a developer runs (README): the fast tier of the edit loop and the full suite.
+SUITE_TIERS = {"fast": ["-m", "not slow and not long"], "full": []}
+
+
+def bench_suite(tier: str) -> dict:
+    """Wall time of a test tier in a fresh pytest process, with its outcome counts."""
+    import re
+    import subprocess
+    import sys
+
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *SUITE_TIERS[tier]],
+                          capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    summary = done.stdout.strip().splitlines()[-1] if done.stdout.strip() else ""
+    counts = {kind: int(n) for n, kind in re.findall(r"(\d+) (passed|failed|skipped|deselected|errors?)", summary)}
+    return {"benchmark": "suite", "tier": tier, "seconds": seconds, "exit_code": done.returncode, **counts}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child"))
+    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child",
+                                                     "suite"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--epochs", type=int, default=10, help="training: epochs (Lightning's start-up is amortized over them)")
     parser.add_argument("--record", type=Path, help="also write the result with its provenance (commit, machine, day) "
                         "to this JSON file, e.g. docs/benchmarks/kernels.json, the file docs/performance.md quotes")
+    parser.add_argument("--tier", choices=tuple(SUITE_TIERS), default="fast", help="suite: which test tier")
     parser.add_argument("--load", default="nothing else running", help="what else ran on the machine, for the record")
     args = parser.parse_args()
     if args.benchmark == "generation":
@@ -508,6 +532,8 @@ def main() -> None:
         result = bench_kernels(args.size, args.episodes, args.epochs)
     elif args.benchmark == "backbone":
         result = bench_backbone(args.size, args.episodes)
+    elif args.benchmark == "suite":
+        result = bench_suite(args.tier)
     else:
         result = bench_training(args.episodes, args.epochs)
     result["threads"] = torch.get_num_threads()

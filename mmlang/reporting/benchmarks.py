@@ -96,10 +96,20 @@ def profile_table(*records: dict[str, Any]) -> str:
     return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
 
 
+def suite_table(*records: dict[str, Any]) -> str:
+    """The test tiers' wall times, one row per ``suite --record`` file."""
+    rows = ["| tier | wall | passed | failed | skipped | deselected |", "|---|---|---|---|---|---|"]
+    for r in records:
+        minutes, seconds = divmod(round(r["seconds"]), 60)
+        rows.append(f"| {r['tier']} | {minutes} min {seconds:02d} s | {r.get('passed', 0)} | {r.get('failed', 0)} | "
+                    f"{r.get('skipped', 0)} | {r.get('deselected', 0)} |")
+    return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+
+
 #: The tables a document can show: ``benchmark <name>:<record>[,<record>...]``.
 TABLES: dict[str, Callable[..., str]] = {"kernels": kernels_table, "backbone": backbone_table,
                                          "generation": generation_table, "workers": workers_table,
-                                         "profile": profile_table}
+                                         "profile": profile_table, "suite": suite_table}
 
 
 def benchmark_table(reference: str) -> str:
