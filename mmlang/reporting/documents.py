@@ -43,9 +43,10 @@ from mmlang.reporting.study_table import GENERALIZATION, MODE, StudyTable, build
 RESULTS = PROJECT_ROOT / "experiments" / "results"
 #: The documents that hold generated blocks or quotes (relative to the project root).
 DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md",
-             "experiments/analysis/README.md", "experiments/reruns/README.md", "docs/performance.md")
+             "experiments/analysis/README.md", "experiments/reruns/README.md", "docs/performance.md",
+             "docs/grid.md")
 #: The documents whose every measured number is traced to a committed source (``untraced_numbers``).
-TRACED_DOCUMENTS = ("README.md", "experiments/README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
+TRACED_DOCUMENTS = ("README.md", "docs/performance.md", "experiments/README.md", "experiments/architectures/README.md", "experiments/analysis/README.md",
                     "experiments/choices/README.md", "experiments/reruns/README.md",
                     "experiments/main_job/README.md", "docs/design.md", "docs/grid.md",
                     "docs/analysis.md", "docs/extending.md")
