@@ -128,3 +128,9 @@ def test_a_benchmark_block_names_a_table_and_records_that_exist() -> None:
         benchmark_table("speed:kernels")
     with pytest.raises(ValueError, match="no record nowhere.json .*--record docs/benchmarks/<record>.json"):
         benchmark_table("generation:nowhere")
+
+
+def test_every_document_is_traced() -> None:
+    pages = {"README.md", *(str(p.relative_to(ROOT)) for p in (ROOT / "docs").glob("*.md")),
+             *(str(p.relative_to(ROOT)) for p in (ROOT / "experiments").rglob("README.md"))}
+    assert pages == set(documents.TRACED_DOCUMENTS), "list the new document in documents.TRACED_DOCUMENTS"
