@@ -4,7 +4,6 @@ invalidated, refused when corrupted)."""
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -158,14 +157,13 @@ class CountingExtractor:
     """A real backbone that counts its calls and can stop (like Ctrl-C) after ``stop_after``."""
 
     def __init__(self, backbone: EfficientNetLite0Features, stop_after: int | None = None) -> None:
-        self.backbone, self.stop_after, self.calls, self.frames = backbone, stop_after, 0, 0
+        self.backbone, self.stop_after, self.calls = backbone, stop_after, 0
         self.fingerprint, self.digest, self.feature_size = backbone.fingerprint, backbone.digest, backbone.feature_size
 
     def __call__(self, pixels: Tensor) -> Tensor:
         if self.stop_after is not None and self.calls >= self.stop_after:
             raise KeyboardInterrupt
         self.calls += 1
-        self.frames += len(pixels)
         return self.backbone(pixels)
 
 
@@ -188,35 +186,6 @@ def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backb
     compute_features(split_dir, counting, progress=False)
     assert counting.calls == 6  # complete: nothing recomputed
     assert set(open_split(split_dir).keys()) == SPLIT_KEYS  # the split itself is never written
-
-
-def test_a_frames_features_do_not_depend_on_its_batch(split_dir: Path, backbone: EfficientNetLite0Features) -> None:
-    """What lets the cache skip repeated frames and group episodes freely: any batch of two
-    frames or more gives every frame the bytes it gets in any other."""
-    split = open_split(split_dir)
-    frames = torch.cat([split["pixels"][i, : int(split["length"][i])] for i in range(3)])
-    whole = backbone(frames)
-    for sizes in ([2] * (len(frames) // 2 - 1) + [len(frames) - 2 * (len(frames) // 2 - 1)],
-                  [3, len(frames) - 5, 2], [len(frames) - 2, 2]):
-        assert torch.equal(torch.cat([backbone(part) for part in frames.split(sizes)]), whole), sizes
-
-
-@pytest.mark.parametrize("frames_per_batch", [1, 256])
-def test_the_cache_runs_the_network_once_per_new_picture_with_the_bytes_of_every_frame(
-        tmp_path: Path, split_dir: Path, frames_per_batch: int) -> None:
-    other = lite0(pool="max", grid=[2, 2])  # a cache of its own per grouping
-    copy = tmp_path / "split"
-    shutil.copytree(split_dir, copy, ignore=shutil.ignore_patterns("features"))
-    counting = CountingExtractor(other)
-    compute_features(copy, counting, frames_per_batch=frames_per_batch, progress=False)
-    split = open_split(copy)
-    pixels, lengths = split["pixels"], split["length"]
-    repeated = sum(int((pixels[i, 1:n] == pixels[i, : n - 1]).flatten(1).all(1).sum())
-                   for i, n in enumerate(lengths.tolist()))
-    assert repeated > 0 and counting.frames == int(lengths.sum()) - repeated
-    cached = load_features(copy, other)
-    for i, n in enumerate(lengths.tolist()):
-        assert torch.equal(cached[i, :n], other(pixels[i, :n]).half()), f"episode {i}"
 
 
 @pytest.mark.long

@@ -119,35 +119,16 @@ def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, fra
                 if stop.is_set():
                     raise KeyboardInterrupt
                 episodes = todo[start:start + per_batch]
-                frames = [split[PIXELS][i, :int(lengths[i])] for i in episodes]
-                features = _features_of(extractor, frames, device)
+                frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
+                features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
                 for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
                     cache[FEATURES][i, :len(chunk)] = chunk
                     cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
                     cache[DONE][i] = True  # last: an episode counts once all of it is on disk
-                bar.update(len(features))
+                bar.update(len(frames))
         except KeyboardInterrupt:
             bar.close()
             raise interrupted_at(directory, int(cache[DONE].sum()), cache.shape[0], desc) from None
-
-
-def _features_of(extractor: FeatureExtractor, episodes: list[Tensor], device: torch.device) -> Tensor:
-    """The features of the episodes' frames, concatenated, the network run once on the frames
-    that differ from their episode's previous one: a frame in which nothing moved is stored as a
-    copy of the last picture (``docs/design.md``), so its features are copies too. The bytes are
-    those of running every frame: a frame's features do not depend on the other frames of its
-    batch once the batch has two frames or more (tested); a batch of one frame takes another
-    kernel path, so it is never formed."""
-    frames = torch.cat(episodes)
-    new = torch.ones(len(frames), dtype=torch.bool)
-    start = 0
-    for episode in episodes:
-        new[start + 1:start + len(episode)] = (episode[1:] != episode[:-1]).flatten(1).any(1)
-        start += len(episode)
-    if int(new.sum()) < 2:
-        new[:] = True
-    computed = extractor(frames[new].to(device)).to("cpu", CACHE_DTYPE)
-    return computed[torch.cumsum(new, 0) - 1]
 
 
 def _open_cache(directory: Path, extractor: FeatureExtractor) -> TensorDict:
