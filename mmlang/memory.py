@@ -26,6 +26,12 @@ def owned_bytes() -> int | None:
         return None
 
 
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and of its child processes that have ended: with
+    wall time, how much of the machine a run or a benchmark had."""
+    return sum(u.ru_utime + u.ru_stime for u in map(resource.getrusage, (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)))
+
+
 def peak_resident_bytes() -> int:
     """``getrusage``'s peak resident size (mapped file pages included), in bytes (Linux reports kB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024

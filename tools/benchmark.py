@@ -44,7 +44,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import tempfile
 import time
 from pathlib import Path
@@ -54,6 +53,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from mmlang.keys import LENGTH, MASK, WORD
+from mmlang.memory import cpu_seconds
 
 if TYPE_CHECKING:
     from mmlang.sim.world import WorldConfig
@@ -116,11 +116,6 @@ def render_only_fps(world: WorldConfig, frames: int = 200) -> float:
         banana.set_pose(spots[i % 2])
         tabletop.render()
     return frames / (time.perf_counter() - start)
-
-
-def cpu_seconds() -> float:
-    """CPU time (user + system) of this process and of its finished child processes."""
-    return sum(u.ru_utime + u.ru_stime for u in map(resource.getrusage, (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)))
 
 
 def bench_workers(size: tuple[int, int], episodes: int) -> dict:

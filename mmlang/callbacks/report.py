@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import os
-import resource
 import time
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,7 @@ from lightning.pytorch.trainer.states import TrainerFn
 from mmlang.files import write_json_atomic
 from mmlang.keys import MASK, WORD
 from mmlang.language import VOCABULARY
-from mmlang.memory import OwnedMemoryPeak, peak_resident_bytes
+from mmlang.memory import OwnedMemoryPeak, cpu_seconds, peak_resident_bytes
 from mmlang.metrics import decode_sentences, sentence_text
 from mmlang.models import parameter_counts
 from mmlang.provenance import Commits, git_state, provenance
@@ -27,12 +26,6 @@ from mmlang.visualize import accuracy_bars, confusion_matrix_figure, stamp_figur
 
 TABLE_METRICS = ("sentence_acc", "frame_acc", "word_frame_acc")
 
-
-
-def _cpu_seconds() -> float:
-    """User and system CPU seconds of this process and of its children that have ended."""
-    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 class StudyReport(L.Callback):
     """Writes the run's results when ``trainer.test`` ends: every metric of every set and mode,
@@ -54,7 +47,7 @@ class StudyReport(L.Callback):
         self.evaluated_checkpoint: str | None = None
         self.code = git_state()  # the commit the run started from: the checkout may move on while it runs
         self.memory = OwnedMemoryPeak()  # from here: data preparation, training and evaluation
-        self._clock = (time.perf_counter(), _cpu_seconds())
+        self._clock = (time.perf_counter(), cpu_seconds())
         self._fitted = False
         self._started = 0.0
 
@@ -127,7 +120,7 @@ class StudyReport(L.Callback):
         """The CPU time this run and its finished child processes (generation workers) used since
         it started, its wall time, and the machine's load averages at the end: a run that used far
         less than cores x wall shared the machine, and its timings say so."""
-        wall, cpu = time.perf_counter() - self._clock[0], _cpu_seconds() - self._clock[1]
+        wall, cpu = time.perf_counter() - self._clock[0], cpu_seconds() - self._clock[1]
         return {"seconds": cpu, "wall_seconds": wall, "cores": os.cpu_count(),
                 "load_average": dict(zip(("1 min", "5 min", "15 min"), os.getloadavg()))}
 
