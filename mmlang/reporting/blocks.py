@@ -209,14 +209,11 @@ def reruns() -> str:
     """The default condition's runs repeated on a machine with another CPU: each network per
     machine, the machine's effect (Welch, reruns against originals, per set) and both networks
     pooled over the machines."""
-    def accuracy(runs: list[dict[str, Any]], set_name: str) -> Spread:
-        return Spread.of([r["metrics"][set_name][MODE]["sentence_acc"] for r in sorted(runs, key=lambda r: r["config"]["seed"])])
-
     lines = ["| network | machine | runs | " + " | ".join(label for _, label in RERUN_SETS) + " |",
              "|---|---|---|" + "---|" * len(RERUN_SETS)]
     tests, pooled, everything = [], {}, []
     for network, rerun_dir, original_dir in RERUNS:
-        groups = [load_runs(result_files([PROJECT_ROOT / d])) for d in (original_dir, rerun_dir)]
+        groups = [_runs_of(d) for d in (original_dir, rerun_dir)]
         for runs in groups[1:]:
             differ = differing_keys(groups[0][0], runs[0])
             if differ:
@@ -226,20 +223,20 @@ def reruns() -> str:
             machine = (runs[0].get("provenance") or {}).get("machine") or {}
             cells = []
             for set_name, _ in RERUN_SETS:
-                spread = accuracy(runs, set_name)
+                spread = _spread(runs, set_name)
                 per_seed = ", ".join(f"{100 * v:.1f}" for v in spread.values)
                 cells.append(f"{spread.percent()} ({per_seed})")
             lines.append(f"| {network} | {machine_label(machine) if machine else 'not recorded'} | {len(runs)} | "
                          + " | ".join(cells) + " |")
         for set_name, label in RERUN_SETS:
-            test = welch(accuracy(groups[1], set_name), accuracy(groups[0], set_name))
+            test = welch(_spread(groups[1], set_name), _spread(groups[0], set_name))
             tests.append((test[1], f"{network}, {label}"))
         pooled[network] = groups[0] + groups[1]
     smallest = min(tests)
     (first, a), (second, b) = pooled.items()
     pooled_tests = []
     for set_name, label in RERUN_SETS:
-        x, y = accuracy(a, set_name), accuracy(b, set_name)
+        x, y = _spread(a, set_name), _spread(b, set_name)
         diff, pvalue = welch(x, y)
         pooled_tests.append(f"{label} {x.percent()} against {y.percent()} ({p_text(pvalue)})")
     lines += ["", "Free-running sentence accuracy (%), mean ± std over seeds 0, 1, 2 (each seed's value in "
