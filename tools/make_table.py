@@ -34,6 +34,12 @@ a test leave-out among RUNS is refused), from comparison=dev_tuning's runs:
     python tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning \
         --out experiments/architectures/tables/small
 
+The routing search (mmlang.reporting.routing: which modalities each word slot reads, selected by
+each slot's generalization on the dev leave-outs only), from comparison=dev_routing's runs:
+
+    python tools/make_table.py experiments/architectures/dev_routing/small --dev-routing \
+        --out experiments/architectures/tables/small
+
 The comparison on the test leave-outs (mmlang.reporting.architecture_leave_outs: each architecture's
 generalization over them, a paired test against the LSTM, the ranking on each and its Kendall's W),
 from every run of the comparison and its baseline (dev leave-outs are passed over):
@@ -72,6 +78,7 @@ from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.leave_outs import build_leave_out_study
+from mmlang.reporting.routing import build_dev_routing_table
 from mmlang.reporting.scales import build_scale_comparison
 from mmlang.reporting.study_table import build_table
 from mmlang.reporting.tuning import build_dev_tuning_table, build_tuning_table
@@ -100,6 +107,8 @@ def main() -> None:
                         help="RUNS are the comparison's and its baseline's on test leave-outs: rank them on each")
     report.add_argument("--dev-tuning", action="store_true",
                         help="RUNS are comparison=dev_tuning's: the rate each architecture keeps by dev generalization")
+    report.add_argument("--dev-routing", action="store_true",
+                        help="RUNS are comparison=dev_routing's: the route each word slot keeps by dev generalization")
     report.add_argument("--variance", action="store_true",
                         help="RUNS are grid=data_seeds's: split each test accuracy's spread into its sources")
     args = parser.parse_args()
@@ -120,10 +129,12 @@ def main() -> None:
         print(study.markdown())
         print(" -> " + ", ".join(map(str, study.write(args.out))))
         return
-    if args.dev_tuning or args.across_leave_outs:
+    if args.dev_tuning or args.dev_routing or args.across_leave_outs:
         if args.architectures or args.beside or args.metric != "sentence_acc":
-            parser.error("--dev-tuning and --across-leave-outs read RUNS alone, by sentence accuracy")
-        report = (build_dev_tuning_table if args.dev_tuning else build_architectures_across_leave_outs)(args.runs)
+            parser.error("--dev-tuning, --dev-routing and --across-leave-outs read RUNS alone, by sentence accuracy")
+        build = (build_dev_tuning_table if args.dev_tuning else build_dev_routing_table if args.dev_routing
+                 else build_architectures_across_leave_outs)
+        report = build(args.runs)
         print(report.markdown())
         print(" -> " + ", ".join(map(str, report.write(args.out))))
         return
