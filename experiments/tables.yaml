@@ -38,3 +38,5 @@
   command: tools/summarize_analyses.py experiments/analysis/small
 - out: experiments/analysis/summary_large
   command: tools/summarize_analyses.py experiments/analysis/large experiments/analysis/large_pooled
+- out: experiments/architectures/tables/dev_tuning
+  command: tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning
