@@ -40,3 +40,5 @@
   command: tools/summarize_analyses.py experiments/analysis/large experiments/analysis/large_pooled
 - out: experiments/architectures/tables/dev_tuning
   command: tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning
+- out: experiments/architectures/tables/dev_routing
+  command: tools/make_table.py experiments/architectures/dev_routing/small --dev-routing

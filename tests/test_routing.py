@@ -73,3 +73,15 @@ def test_a_candidate_that_routes_its_slots_differently_is_refused(tmp_path: Path
     (out / "results.json").write_text(json.dumps(record))
     with pytest.raises(ValueError, match="routes the slots differently"):
         build_dev_routing_table([tmp_path])
+
+
+def test_the_selected_architecture_reads_what_the_committed_search_selects():
+    """conf/arch/slots_selected_attention.yaml is the search's result, not a hand-made routing:
+    its prior and learning rate are what the committed runs under COMMITTED select and used."""
+    table = build_dev_routing_table([COMMITTED])
+    assert table.selection() is not None, f"the committed routing search under {COMMITTED} is not complete"
+    cfg = composed(SELECTED)
+    prior = {slot: sorted(route) for slot, route in OmegaConf.to_container(cfg.model.prior).items()}
+    assert prior == table.selection()
+    searched = {json.loads(f.read_text())["config"]["model"]["optimizer"]["lr"] for f in COMMITTED.rglob("results.json")}
+    assert searched == {cfg.model.optimizer.lr}
