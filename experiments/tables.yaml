@@ -42,3 +42,13 @@
   command: tools/make_table.py experiments/architectures/dev_tuning/small --dev-tuning
 - out: experiments/architectures/tables/dev_routing
   command: tools/make_table.py experiments/architectures/dev_routing/small --dev-routing
+- out: experiments/architectures/tables/small_leave_outs
+  command: >-
+    tools/make_table.py experiments/results/small experiments/results/small_leave_outs
+    experiments/architectures/results/small
+    experiments/architectures/tuning/small/encoder_decoder/lr_0.0003
+    experiments/architectures/tuning/small/slots_mdl/lr_0.0003
+    experiments/architectures/tuning/small/slots_prior/lr_0.0003
+    experiments/architectures/tuning/small/spatial_attention/lr_0.003
+    experiments/architectures/tuning/small/slots_prior_attention/lr_0.003
+    experiments/architectures/leave_outs/small --across-leave-outs
