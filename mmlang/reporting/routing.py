@@ -17,20 +17,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
-from mmlang.data.conditions import DEV_TUNING_CONDITIONS, condition_label
-from mmlang.data.leave_outs import DEV_GRID_LEAVE_OUTS, dev_generalization, leave_out_of
+from mmlang.data.conditions import condition_label
+from mmlang.data.leave_outs import dev_generalization
 from mmlang.language import SLOTS
 from mmlang.provenance import Commits
-from mmlang.records import differing_keys, load_runs, result_files
-from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS
 from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, visibility
+from mmlang.reporting.tuning import DEV_TRIALS, TRIAL_SEED, dev_trials, trial_cell, trial_mean
 from mmlang.visualize import accuracy_heatmap
 
 #: What a candidate may change in a run's config, beside condition and leave-out.
 ROUTING_KEYS = ("routing", "model.prior")
-#: The seed every candidate runs.
-SEARCH_SEED = 0
 #: A row of the table: the whole sentence, beside each slot's word.
 SENTENCE = "sentence"
 
@@ -57,18 +53,19 @@ class DevRoutingTable(TableAndFigure):
 
     table_file: ClassVar[str] = "dev_routing_table.md"
     figure_file: ClassVar[str] = "dev_routing_generalization.png"
-    trials: ClassVar[tuple[tuple[str, str], ...]] = tuple((c, name) for c in DEV_TUNING_CONDITIONS
-                                                          for name in DEV_GRID_LEAVE_OUTS)
+    trials: ClassVar[tuple[tuple[str, str], ...]] = DEV_TRIALS
 
     @property
     def routes(self) -> list[tuple[str, ...]]:
         """The candidates, the unrestricted one (most modalities) last."""
         return sorted({key[0] for key in self.values}, key=lambda r: (len(r), r))
 
+    def trial_values(self, route: tuple[str, ...], row: str) -> list[float | None]:
+        return [self.values.get((route, row, *trial)) for trial in self.trials]
+
     def score(self, route: tuple[str, ...], row: str) -> float | None:
         """Mean over the trials; None until every one has run."""
-        values = [self.values.get((route, row, *trial)) for trial in self.trials]
-        return None if None in values else sum(values) / len(values)
+        return trial_mean(self.trial_values(route, row))
 
     def chosen(self, slot: str) -> tuple[str, ...] | None:
         """The route the slot keeps; None until every candidate has run every trial."""
@@ -91,17 +88,12 @@ class DevRoutingTable(TableAndFigure):
         header = ["word", *(f"reads {self.label(r)}" for r in self.routes), "kept"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for row in (*SLOTS, SENTENCE):
-            cells = []
-            for route in self.routes:
-                parts = [f"{100 * v:.1f}" if (v := self.values.get((route, row, *trial))) is not None else "–"
-                         for trial in self.trials]
-                score = self.score(route, row)
-                cells.append(" / ".join(parts) + (f" → **{100 * score:.1f}**" if score is not None else ""))
+            cells = [trial_cell(self.trial_values(route, row)) for route in self.routes]
             kept = "" if row == SENTENCE else (self.label(c) if (c := self.chosen(row)) else "not all run")
             lines.append(f"| {row} | " + " | ".join(cells) + f" | {kept} |")
         trials = " / ".join(f"{condition_label(c)} on {name}" for c, name in self.trials)
         lines += ["", f"Cells: generalization accuracy of the slot's word (and of the whole sentence; free-running, "
-                      f"%, seed {SEARCH_SEED}, {'/'.join(map(str, self.episodes))} episodes per set) on {trials} → "
+                      f"%, seed {TRIAL_SEED}, {'/'.join(map(str, self.episodes))} episodes per set) on {trials} → "
                       "their mean. Each slot keeps the route whose mean is highest (the widest on a tie). Dev "
                       "leave-outs only: no test leave-out is read."]
         selection = self.selection()
@@ -127,34 +119,13 @@ def build_dev_routing_table(runs: Iterable[str | Path]) -> DevRoutingTable:
     a test leave-out raises ``ProtocolError``). Runs of other seeds or conditions are passed
     over; a candidate run twice, and runs that differ in more than route, condition and
     leave-out, are refused."""
-    files = result_files(runs)
     values: dict[tuple[tuple[str, ...], str, str, str], float] = {}
-    seen: dict[tuple[tuple[str, ...], str, str], Path] = {}
-    first: tuple[Path, dict[str, Any]] | None = None
-    sizes: set[int] = set()
-    tabulated = []
-    for file, run in zip(files, load_runs(files)):
-        condition = run["config"]["data"]["condition"]["name"]
-        if run["config"]["seed"] != SEARCH_SEED or condition not in DEV_TUNING_CONDITIONS:
-            continue
-        sentence = dev_generalization(run)  # the protocol's one door: a test leave-out's run stops here
-        route, name = route_of(run), leave_out_of(run)
-        if (route, condition, name) in seen:
-            raise ValueError(f"{file} and {seen[route, condition, name]} are both the candidate "
-                             f"{(route, condition, name)}: pass each run once")
-        first = first or (file, run)
-        first_file, reference = first
-        differ = differing_keys(reference, run, (*ROUTING_KEYS, *CONDITION_KEYS, *LEAVE_OUT_KEYS))
-        if differ:
-            raise ValueError(f"{file} differs from {first_file} in {differ[:5]}; candidates may differ only in "
-                             "their route, condition and leave-out")
-        seen[route, condition, name] = file
-        values[route, SENTENCE, condition, name] = sentence
+    trials = dev_trials(runs, lambda run: (route_of(run),), ROUTING_KEYS, "candidate",
+                        "experiments/architectures/dev_routing/small")
+    for trial in trials:
+        route = route_of(trial.run)
+        values[route, SENTENCE, trial.condition, trial.leave_out] = trial.generalization
         for slot in SLOTS:
-            values[route, slot, condition, name] = dev_generalization(run, metric=f"slot_acc/{slot}")
-        sizes.add(int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"]))
-        tabulated.append(run)
-    if not values:
-        raise ValueError(f"no routing candidate (seed {SEARCH_SEED} of {', '.join(DEV_TUNING_CONDITIONS)}) among the "
-                         "runs given: pass experiments/architectures/dev_routing/small")
-    return DevRoutingTable(values, tuple(sorted(sizes)), Commits.of(tabulated))
+            values[route, slot, trial.condition, trial.leave_out] = dev_generalization(trial.run,
+                                                                                      metric=f"slot_acc/{slot}")
+    return DevRoutingTable(values, tuple(sorted({t.episodes for t in trials})), Commits.of([t.run for t in trials]))

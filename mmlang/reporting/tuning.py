@@ -14,7 +14,7 @@ the dev leave-outs' generalization sets only, through ``leave_outs.dev_generaliz
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -33,6 +33,66 @@ from mmlang.visualize import accuracy_heatmap
 TRIAL_KEY = "model.optimizer.lr"
 #: The seed every trial runs.
 TRIAL_SEED = 0
+#: The trials of every choice made by generalization: (condition, dev leave-out).
+DEV_TRIALS: tuple[tuple[str, str], ...] = tuple((c, name) for c in DEV_TUNING_CONDITIONS for name in DEV_GRID_LEAVE_OUTS)
+
+
+def trial_mean(values: Sequence[float | None]) -> float | None:
+    """The mean over a fixed list of trials; None until every one has run."""
+    return None if None in values else sum(values) / len(values)
+
+
+def trial_cell(values: Sequence[float | None]) -> str:
+    """``a / b / c / d → **mean**`` in %: a trial not yet run is ``–``, and the mean waits for all."""
+    mean = trial_mean(values)
+    return (" / ".join(f"{100 * v:.1f}" if v is not None else "–" for v in values)
+            + (f" → **{100 * mean:.1f}**" if mean is not None else ""))
+
+
+@dataclass(frozen=True)
+class DevTrial:
+    """One run of a choice made on the dev leave-outs, read through the protocol's one door."""
+
+    file: Path
+    run: dict[str, Any]
+    condition: str
+    leave_out: str
+    generalization: float  # free-running sentence accuracy on the dev leave-out's generalization set
+    episodes: int  # the size of that set
+
+
+def dev_trials(runs: Iterable[str | Path], candidate_of: Callable[[dict[str, Any]], tuple[Any, ...]],
+               may_differ: tuple[str, ...], what: str, where: str,
+               group_of: Callable[[dict[str, Any]], Hashable] = lambda run: None) -> list[DevTrial]:
+    """The seed-``TRIAL_SEED`` runs of the dev-tuning conditions under ``runs`` (others are passed
+    over), each read through ``dev_generalization``: a run on a test leave-out raises
+    ``ProtocolError``. Refuses a ``what`` run twice (the same candidate, condition and leave-out)
+    and runs of one group that differ in more than ``may_differ``, condition and leave-out."""
+    files = result_files(runs)
+    seen: dict[tuple[Any, ...], Path] = {}
+    first_of: dict[Hashable, tuple[Path, dict[str, Any]]] = {}
+    trials = []
+    for file, run in zip(files, load_runs(files)):
+        condition = run["config"]["data"]["condition"]["name"]
+        if run["config"]["seed"] != TRIAL_SEED or condition not in DEV_TUNING_CONDITIONS:
+            continue
+        value = dev_generalization(run)  # the protocol's one door: a test leave-out's run stops here
+        name = leave_out_of(run)
+        key = (*candidate_of(run), condition, name)
+        if key in seen:
+            raise ValueError(f"{file} and {seen[key]} are both the {what} {key}: pass each run once")
+        first_file, first = first_of.setdefault(group_of(run), (file, run))
+        differ = differing_keys(first, run, (*may_differ, *CONDITION_KEYS, *LEAVE_OUT_KEYS))
+        if differ:
+            raise ValueError(f"{file} differs from {first_file} in {differ[:5]}; {what}s may differ only in "
+                             f"{', '.join(may_differ)}, condition and leave-out")
+        seen[key] = file
+        episodes = int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"])
+        trials.append(DevTrial(file, run, condition, name, value, episodes))
+    if not trials:
+        raise ValueError(f"no {what} (seed {TRIAL_SEED} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs given: "
+                         f"pass {where}")
+    return trials
 
 
 @dataclass(frozen=True)
@@ -69,10 +129,12 @@ class RateChoice(TableAndFigure):
     def learning_rates(self) -> list[float]:
         return sorted({key[1] for key in self.values})
 
+    def trial_values(self, arch: str, lr: float) -> list[float | None]:
+        return [self.values.get((arch, lr, *trial)) for trial in self.trials]
+
     def score(self, arch: str, lr: float) -> float | None:
         """Mean accuracy over the trials; None until every one has run."""
-        values = [self.values.get((arch, lr, *trial)) for trial in self.trials]
-        return None if None in values else sum(values) / len(values)
+        return trial_mean(self.trial_values(arch, lr))
 
     def chosen(self, arch: str) -> float | None:
         """The learning rate the architecture keeps; None until all its trials have run."""
@@ -86,12 +148,7 @@ class RateChoice(TableAndFigure):
         header = ["architecture", *(f"lr {lr:g}" for lr in self.learning_rates), "kept"]
         lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         for arch in self.architectures:
-            cells = []
-            for lr in self.learning_rates:
-                parts = [f"{100 * v:.1f}" if (v := self.values.get((arch, lr, *trial))) is not None else "–"
-                         for trial in self.trials]
-                score = self.score(arch, lr)
-                cells.append(" / ".join(parts) + (f" → **{100 * score:.1f}**" if score is not None else ""))
+            cells = [trial_cell(self.trial_values(arch, lr)) for lr in self.learning_rates]
             kept = self.chosen(arch)
             lines.append(f"| {arch} | " + " | ".join(cells) + f" | {'not all run' if kept is None else f'{kept:g}'} |")
         trials = " / ".join(map(self.trial_label, self.trials))
@@ -178,8 +235,7 @@ class DevTuningTable(RateChoice):
     title: ClassVar[str] = "dev tuning: mean generalization over "
     incomplete: ClassVar[str] = "not all run"
 
-    trials: ClassVar[tuple[tuple[str, ...], ...]] = tuple((c, name) for c in DEV_TUNING_CONDITIONS
-                                                          for name in DEV_GRID_LEAVE_OUTS)
+    trials: ClassVar[tuple[tuple[str, ...], ...]] = DEV_TRIALS
 
     def note(self, trials: str, sizes: str) -> str:
         return (f"Cells: generalization sentence accuracy (free-running, %, seed {TRIAL_SEED}, {sizes} episodes per "
@@ -196,30 +252,8 @@ def build_dev_tuning_table(trials: Iterable[str | Path]) -> DevTuningTable:
     ``leave_outs.dev_generalization``, so a run on a test leave-out raises ``ProtocolError``.
     Runs of other seeds or conditions are passed over; a trial run twice, and runs of one
     architecture that differ in more than the learning rate, condition and leave-out, are refused."""
-    files = result_files(trials)
-    generalization: dict[tuple[str, float, str, str], float] = {}
-    seen: dict[tuple[str, float, str, str], Path] = {}
-    first_of: dict[str, tuple[Path, dict[str, Any]]] = {}
-    sizes: set[int] = set()
-    tabulated = []
-    for file, run in zip(files, load_runs(files)):
-        condition = run["config"]["data"]["condition"]["name"]
-        if run["config"]["seed"] != TRIAL_SEED or condition not in DEV_TUNING_CONDITIONS:
-            continue
-        value = dev_generalization(run)  # the protocol's one door: a test leave-out's run stops here
-        arch = architecture_of(run)
-        key = (arch, learning_rate(run), condition, leave_out_of(run))
-        if key in seen:
-            raise ValueError(f"{file} and {seen[key]} are both the trial {key}: pass each run once")
-        first_file, first = first_of.setdefault(arch, (file, run))
-        differ = differing_keys(first, run, (TRIAL_KEY, *CONDITION_KEYS, *LEAVE_OUT_KEYS))
-        if differ:
-            raise ValueError(f"{file} differs from {first_file} in {differ[:5]}; an architecture's trials may differ "
-                             f"only in {TRIAL_KEY}, condition and leave-out")
-        seen[key], generalization[key] = file, value
-        sizes.add(int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"]))
-        tabulated.append(run)
-    if not generalization:
-        raise ValueError(f"no dev tuning trial (seed {TRIAL_SEED} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs "
-                         "given: pass experiments/architectures/dev_tuning/small")
-    return DevTuningTable(generalization, tuple(sorted(sizes)), Commits.of(tabulated))
+    runs = dev_trials(trials, lambda run: (architecture_of(run), learning_rate(run)), (TRIAL_KEY,), "trial",
+                      "experiments/architectures/dev_tuning/small", group_of=architecture_of)
+    generalization = {(architecture_of(t.run), learning_rate(t.run), t.condition, t.leave_out): t.generalization
+                      for t in runs}
+    return DevTuningTable(generalization, tuple(sorted({t.episodes for t in runs})), Commits.of([t.run for t in runs]))
