@@ -5,6 +5,7 @@ from mmlang.models.cores import GRUCore, LSTMCore, RecurrentCore, TransformerCor
 from mmlang.models.curriculum import MASK_NEURON_SLOTS, SlotCurriculum, all_slots, mask_words
 from mmlang.models.encoder_decoder import EncoderDecoderNetwork
 from mmlang.models.fusion import FusionNetwork
+from mmlang.models.inner_held_out import InnerHeldOutRouting
 from mmlang.models.learner import MODES, LanguageLearner, parameter_counts
 from mmlang.models.modality_dropout import ModalityDropout
 from mmlang.models.slots import SlotModularNetwork
@@ -15,6 +16,7 @@ __all__ = [
     "EncoderDecoderNetwork",
     "FusionNetwork",
     "GRUCore",
+    "InnerHeldOutRouting",
     "LSTMCore",
     "LanguageLearner",
     "ModalityDropout",

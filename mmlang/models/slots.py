@@ -121,7 +121,8 @@ class SlotModularNetwork(LanguageLearner):
         self._last_gates: Tensor | None = None
 
     def gate_values(self) -> Tensor:
-        """The gates ``[slots, gated encoders]`` as used now (sampled in training)."""
+        """The gates ``[slots, gated encoders]`` as used now (sampled in training); a subclass
+        may give each episode its own, ``[B, slots, gated encoders]``."""
         learned = self.gates()
         return torch.where(self.fixed_gates.isnan(), learned, self.fixed_gates)
 
@@ -136,7 +137,8 @@ class SlotModularNetwork(LanguageLearner):
         log_p[..., NA] = slot_log_p[..., 0]
         new_states = []
         for k, (core, head, words) in enumerate(zip(self.slot_cores, self.slot_heads, SLOT_WORDS)):
-            inputs = [encoded[n] * gates[k, self.gated.index(n)] if n in self.gated else encoded[n] for n in self.encoders]
+            inputs = [encoded[n] * _per_frame(gates[..., k, self.gated.index(n)]) if n in self.gated else encoded[n]
+                      for n in self.encoders]
             y, slot_state = core(torch.cat(inputs, dim=-1), slot_states[k])
             new_states.append(slot_state)
             log_p[..., list(words)] = slot_log_p[..., k + 1 : k + 2] + F.log_softmax(head(y), dim=-1)
@@ -167,3 +169,8 @@ class SlotModularNetwork(LanguageLearner):
         for k, slot in enumerate(SLOTS):
             for m, name in enumerate(self.gated):
                 self.log(f"gates/{slot}/{name}", gates[k, m], sync_dist=True)  # equal on every process
+
+
+def _per_frame(gate: Tensor) -> Tensor:
+    """A gate (one value, or one per episode ``[B]``) shaped to scale ``[B, t, features]``."""
+    return gate if gate.dim() == 0 else gate.view(-1, 1, 1)

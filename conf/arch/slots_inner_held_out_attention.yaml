@@ -1,0 +1,15 @@
+# @package _global_
+# Architecture: the modular read-out over spatial attention's vision (slots_attention) whose
+# gates learn from held-out sentences of its own training set instead of an L0 penalty
+# (model=slots_inner_held_out): learned end to end, from the training set alone. At
+# slots_prior_attention's validation-kept learning rate.
+defaults:
+  - override /model: slots_inner_held_out
+  - override /model/encoders/vision: spatial_attention
+
+model:
+  optimizer:
+    lr: 3.0e-3
+
+arch:
+  name: slots_inner_held_out_attention
