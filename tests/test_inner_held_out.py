@@ -5,13 +5,18 @@ only and its cores from the others only, and after the route epochs each slot re
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
+import lightning as L
 import pytest
 import torch
 from hydra.errors import InstantiationException
+from tensordict import TensorDict
+from torch.utils.data import DataLoader
 
-from mmlang.keys import WORD
-from mmlang.language import SLOTS, WORD_ID
+from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
+from mmlang.keys import INTERACTION, JOINTS, LENGTH, MASK, WORD
+from mmlang.language import NA, SLOTS, WORD_ID
 from mmlang.models import InnerHeldOutRouting
 from mmlang.models.inner_held_out import hold_out_sentences, sentences_of
 from test_architectures import build, fabricated_batch
@@ -85,3 +90,54 @@ def test_after_the_route_epochs_each_slot_reads_its_most_probable_route() -> Non
     assert fixed.route_log_weights().exp()[0].tolist() == only_joints
     with pytest.raises(InstantiationException, match="penalty_weight=0.01"):
         build(ARCH, "model.penalty_weight=0.01")
+
+
+class SyntheticSentences(L.LightningDataModule):
+    """Episodes whose joints say the action and whose vision says the object, with one random
+    code per (action, object) combination on top: vision also names the action, but only for
+    combinations it has seen. The joints' route is the one that composes."""
+
+    def __init__(self, model: InnerHeldOutRouting, repeats: int = 4, frames: int = 12) -> None:
+        super().__init__()
+        generator = torch.Generator().manual_seed(0)
+        (key, extractor), = model.cached_features().items()
+        width = extractor.feature_size
+        action_code = {a: torch.randn(6, generator=generator) * 30 for a in ACTIONS}
+        object_code = {o: torch.randn(width, generator=generator) for o in OBJECTS}
+        combination_code = {(a, o): 3 * torch.randn(width, generator=generator) for a in ACTIONS for o in OBJECTS}
+        episodes = [(a, o) for a, o in itertools.product(ACTIONS, OBJECTS) if (a, o) not in STUDY_HELD_OUT] * repeats
+        n = len(episodes)
+        word = torch.full((n, frames), NA)
+        for i, (a, o) in enumerate(episodes):
+            word[i, -8:] = torch.tensor([WORD_ID[a], WORD_ID[OBJECTS[o]], WORD_ID[o]]).repeat_interleave(
+                torch.tensor([3, 2, 3]))
+        vision = torch.stack([object_code[o] + combination_code[a, o] for a, o in episodes])
+        self.td = TensorDict({
+            key: vision[:, None] + 0.1 * torch.randn(n, frames, width, generator=generator),
+            JOINTS: torch.stack([action_code[a] for a, _ in episodes])[:, None].expand(n, frames, 6).clone(),
+            WORD: word, MASK: torch.ones(n, frames, dtype=torch.bool),
+            INTERACTION: word[:, [-8, -5, -3]].clone(), LENGTH: torch.full((n,), frames),
+        }, batch_size=[n])
+
+    def dataset(self, split: str) -> EpisodeDataset:
+        return EpisodeDataset(self.td, list(self.td.keys()))
+
+    def train_dataloader(self) -> DataLoader:
+        return DataLoader(self.dataset("train"), batch_size=8, shuffle=True, collate_fn=collate_trimmed)
+
+
+@pytest.mark.long
+def test_trained_on_synthetic_episodes_each_slot_moves_to_the_route_that_composes(tmp_path: Path) -> None:
+    L.seed_everything(0)
+    model = build("model=slots_inner_held_out", "model.scheduler=null").train()  # no validation here
+    trainer = L.Trainer(max_epochs=20, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, default_root_dir=tmp_path, limit_val_batches=0)
+    trainer.fit(model, datamodule=SyntheticSentences(model))
+    assert model.route_epochs == 10 and len(model.held_out) == 3
+    names = ["+".join(n for n, g in zip(model.gated, route) if g) for route in model.routes.tolist()]
+    start, end = (dict(zip(SLOTS, (dict(zip(names, row)) for row in m.route_log_weights().exp().tolist())))
+                  for m in (build("model=slots_inner_held_out"), model))
+    # the action moves to the joints, away from vision alone; colour and object the other way
+    assert end["action"]["joints"] > 2 * start["action"]["joints"] and end["action"]["vision"] < start["action"]["vision"]
+    for slot in ("colour", "object"):
+        assert end[slot]["vision"] > start[slot]["vision"] and end[slot]["joints"] < start[slot]["joints"], end

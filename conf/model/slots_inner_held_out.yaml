@@ -8,6 +8,7 @@ defaults:
 
 _target_: mmlang.models.InnerHeldOutRouting
 penalty_weight: 0          # no L0 penalty: the held-out sentences decide
+route_lr: 0.03             # the gates' own Adam rate: few held-out episodes per batch, part of the epochs
 route_fraction: 0.5        # of trainer.max_epochs (rounded up): routes are chosen, then kept
 held_out_fraction: 0.25    # of the training set's distinct sentences, each word still heard in the others
 seed: null                 # null: torch.initial_seed() (set by seed_everything), as the curriculum

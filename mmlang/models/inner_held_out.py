@@ -73,6 +73,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
     """``SlotModularNetwork`` whose gates learn from held-out training sentences (module docstring).
 
     Args:
+        route_lr: the gates' own learning rate (a parameter group of the optimizer): they learn
+            from the few held-out episodes of each batch, in part of the epochs.
         route_fraction: the share of ``trainer.max_epochs`` (rounded up) in which routes are
             chosen; after it, each slot reads its kept route.
         held_out_fraction: the share of the training set's distinct sentences held out then.
@@ -82,7 +84,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
             penalty: the held-out sentences decide), and the gates' temperature is unused.
     """
 
-    def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, **slots: Any) -> None:
+    def __init__(self, route_lr: float, route_fraction: float, held_out_fraction: float, seed: int | None,
+                 **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
@@ -94,7 +97,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if empty:
             raise ValueError(f"prior gives {empty} no modality: InnerHeldOutRouting's routes read at least one of "
                              f"{self.gated}")
-        self.route_fraction, self.held_out_fraction, self.seed = route_fraction, held_out_fraction, seed
+        self.route_lr, self.route_fraction, self.held_out_fraction, self.seed = (route_lr, route_fraction,
+                                                                                held_out_fraction, seed)
         #: Every non-empty set of the gated encoders, as 0/1 gate rows ``[routes, gated]``.
         routes = [r for r in itertools.product((0.0, 1.0), repeat=len(self.gated)) if any(r)]
         self.register_buffer("routes", torch.tensor(routes), persistent=False)
@@ -194,6 +198,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
         log_pi = self.route_log_weights()[self.word_slot_index]  # [words, routes]; n/a: same under every route
         mixed = torch.logsumexp(torch.stack(per_route, dim=-1) + log_pi, dim=-1)
         return F.nll_loss(mixed[mask], words[mask])
+
+    def parameter_groups(self) -> list[dict[str, Any]]:
+        """The gates in a group of their own, at ``route_lr``."""
+        gates = self.gates.log_alpha
+        return [{"params": [p for p in self.parameters() if p.requires_grad and p is not gates]},
+                {"params": [gates], "lr": self.route_lr}]
 
     def on_train_epoch_end(self) -> None:
         super().on_train_epoch_end()
