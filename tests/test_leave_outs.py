@@ -317,6 +317,13 @@ def test_the_comparison_across_test_leave_outs_ranks_the_architectures_on_each(t
     assert order == ["spatial_attention", "lstm"] and len(shared) == 4
     assert first["left_banana_bottle"] == "lstm" and first["study"] == "spatial_attention"
     assert w == pytest.approx(0.25)  # 3 of 4 leave-outs agree: rank sums 5 and 7 of 2 rows
+    assert table.seeded() == []  # the LSTM's second seed is on one leave-out only
+    for seed, shift in ((1, 0.1), (2, -0.1)):  # two more seeds on two leave-outs: the seeds' table
+        for name in ("study", "left_bottle_ring"):
+            fabricate_run(tmp_path / "attention" / name, "v1_c1_o4_a4", seed, attention[name] + shift,
+                          "comparison=small", "arch=spatial_attention", f"leave_out={name}")
     run_cli("tools/make_table.py", str(tmp_path), "--across-leave-outs", "--out", str(tmp_path / "table"))
-    assert "| V1 C1 O4-X A4 | spatial_attention 47.5, lstm 18.8 (4 leave-outs) |" in (
-        tmp_path / "table" / "architecture_leave_outs.md").read_text()
+    text = (tmp_path / "table" / "architecture_leave_outs.md").read_text()
+    assert "| V1 C1 O4-X A4 | spatial_attention 47.5, lstm 18.8 (4 leave-outs) |" in text  # seed 0 alone
+    assert ("| spatial_attention | V1 C1 O4-X A4 | 50.0 ± 10.0 (3) | 10.0 (1) | 70.0 ± 10.0 (3) | 60.0 (1) | "
+            "47.5 ± 26.3 (4) | 10.0 (left_banana_bottle) |") in text

@@ -8,6 +8,10 @@ paired t-test against the LSTM over the leave-outs both ran. Per condition, the 
 the leave-outs they all ran, with which row comes first on each and Kendall's W of their ranks
 (1: the same order on every leave-out; 0: no agreement; ties take average ranks, uncorrected).
 Only test leave-outs are tabulated: dev ones are the tuning's (comparison=dev_tuning).
+
+Where a row ran more training seeds on two or more test leave-outs of a condition (the
+composition goals ask for three per leave-out), a second table gives each leave-out's mean ± std
+over its seeds, their mean over the leave-outs and the lowest leave-out.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from typing import Any, ClassVar
 from scipy import stats
 
 from mmlang.data.conditions import condition_label
-from mmlang.data.leave_outs import TEST, leave_out_of, role
+from mmlang.data.leave_outs import STUDY, TEST, leave_out_of, role
 from mmlang.provenance import Commits
 from mmlang.records import BASELINE, differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.architecture_table import ARCHITECTURE_KEYS, CONDITIONS, row_of
@@ -47,7 +51,8 @@ def kendalls_w(scores: list[list[float]]) -> float | None:
 
 @dataclass(frozen=True)
 class ArchitecturesAcrossLeaveOuts(TableAndFigure):
-    """Generalization per (row, condition, test leave-out) at training seed ``SEED``."""
+    """Generalization per (row, condition, test leave-out) at training seed ``SEED`` (``values``)
+    and at every training seed run (``seeds``: (row, condition, test leave-out, seed))."""
 
     table_file: ClassVar[str] = "architecture_leave_outs.md"
     figure_file: ClassVar[str] = "architecture_leave_outs.png"
@@ -55,6 +60,7 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
     values: dict[tuple[str, str, str], float]
     set_sizes: tuple[int, ...]
     commits: Commits = field(default_factory=Commits)
+    seeds: dict[tuple[str, str, str, int], float] = field(default_factory=dict)
 
     @property
     def rows(self) -> list[str]:
@@ -63,6 +69,19 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
     def on(self, row: str, condition: str) -> dict[str, float]:
         """The row's generalization on each test leave-out it ran of ``condition``."""
         return {lo: v for (r, c, lo), v in sorted(self.values.items()) if (r, c) == (row, condition)}
+
+    def over_seeds(self, row: str, condition: str) -> dict[str, list[float]]:
+        """The row's generalization at each training seed run, per test leave-out of ``condition``."""
+        per: dict[str, list[float]] = {}
+        for (r, c, lo, _), v in sorted(self.seeds.items()):
+            if (r, c) == (row, condition):
+                per.setdefault(lo, []).append(v)
+        return per
+
+    def seeded(self) -> list[tuple[str, str]]:
+        """(row, condition) pairs with two or more seeds on two or more test leave-outs."""
+        return [(r, c) for r in self.rows for c in CONDITIONS
+                if sum(len(v) > 1 for v in self.over_seeds(r, c).values()) > 1]
 
     def against_baseline(self, row: str, condition: str) -> tuple[float, float] | None:
         mine, baseline = self.on(row, condition), self.on(BASELINE, condition)
@@ -111,8 +130,29 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
             firsts = ", ".join(f"{lo}: {r}" for lo, r in first.items())
             lines.append(f"| {condition_label(condition)} | {means} ({len(shared)} leave-outs) | {firsts} | "
                          f"{'–' if w is None else f'{w:.2f}'} |")
+        lines += self.seeds_markdown()
         provenance = self.commits.markdown()
         return "\n".join(lines) + "\n" + (f"\n{provenance}" if provenance else "")
+
+    def seeds_markdown(self) -> list[str]:
+        """The table of the rows with several seeds per test leave-out; empty without any."""
+        pairs = self.seeded()
+        if not pairs:
+            return []
+        leave_outs = sorted({lo for r, c in pairs for lo in self.over_seeds(r, c)}, key=lambda lo: (lo != STUDY, lo))
+        lines = ["", "| architecture | condition | " + " | ".join(leave_outs) + " | mean over leave-outs | lowest |",
+                 "|" + "---|" * (len(leave_outs) + 4)]
+        for row, condition in pairs:
+            per = self.over_seeds(row, condition)
+            cells = [_mean_std(per[lo]) if lo in per else "–" for lo in leave_outs]
+            means = {lo: statistics.fmean(v) for lo, v in per.items()}
+            lowest = min(means, key=means.get)
+            lines.append(f"| {row} | {condition_label(condition)} | " + " | ".join(cells) + f" | "
+                         f"{_mean_std(list(means.values()))} | {100 * means[lowest]:.1f} ({lowest}) |")
+        lines += ["", "Cells: generalization sentence accuracy (free-running, %) at every training seed run on each "
+                      "test leave-out, mean ± std (n seeds); then the mean of those means over the leave-outs ± their "
+                      "std (n leave-outs), and the lowest leave-out's mean."]
+        return lines
 
     def plot(self, path: str | Path) -> Path:
         values, texts = [], []
@@ -125,20 +165,19 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
 
 
 def build_architectures_across_leave_outs(paths: Iterable[str | Path]) -> ArchitecturesAcrossLeaveOuts:
-    """Every seed-``SEED`` run under ``paths`` of a comparison condition (with joints) on a test
-    leave-out: the grid's and grid=leave_outs's for the LSTM, comparison=small's (and the kept
-    rates' tuning runs) and comparison=leave_outs's for the others. Runs on dev leave-outs and
-    other seeds are passed over; a row's runs may differ only in condition, leave-out and seed;
-    a (row, condition, leave-out) given twice is refused."""
+    """Every run under ``paths`` of a comparison condition (with joints) on a test leave-out: the
+    grid's and grid=leave_outs's for the LSTM, comparison=small's (and the kept rates' tuning
+    runs) and comparison=leave_outs's for the others. Runs on dev leave-outs are passed over; a
+    row's runs may differ only in condition, leave-out and seed; a (row, condition, leave-out,
+    seed) given twice is refused."""
     files = result_files(paths)
-    values: dict[tuple[str, str, str], float] = {}
-    seen: dict[tuple[str, str, str], Path] = {}
+    seeds: dict[tuple[str, str, str, int], float] = {}
+    seen: dict[tuple[str, str, str, int], Path] = {}
     first_of: dict[str, tuple[Path, dict[str, Any]]] = {}
     sizes, tabulated = set(), []
     for file, run in zip(files, load_runs(files)):
         condition = run["config"]["data"]["condition"]["name"]
-        if (run["config"]["seed"] != SEED or condition not in CONDITIONS or not uses_joints(run["config"])
-                or role(name := leave_out_of(run)) != TEST):
+        if condition not in CONDITIONS or not uses_joints(run["config"]) or role(name := leave_out_of(run)) != TEST:
             continue
         row = row_of(run)
         first_file, first = first_of.setdefault(row, (file, run))
@@ -146,13 +185,21 @@ def build_architectures_across_leave_outs(paths: Iterable[str | Path]) -> Archit
         if differ:
             raise ValueError(f"{file} and {first_file} are both {row!r} runs but differ in {differ[:5]}; a row's runs "
                              "may differ only in condition, leave-out and seed")
-        key = (row, condition, name)
+        key = (row, condition, name, int(run["config"]["seed"]))
         if key in seen:
             raise ValueError(f"{file} and {seen[key]} are both {key}: pass each run once")
         generalization = run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]
-        seen[key], values[key] = file, float(generalization["sentence_acc"])
+        seen[key], seeds[key] = file, float(generalization["sentence_acc"])
         sizes.add(int(generalization["n_sentences"]))
         tabulated.append(run)
+    values = {key[:3]: v for key, v in seeds.items() if key[3] == SEED}
     if not values:
-        raise ValueError("no seed-0 run of a comparison condition on a test leave-out among the runs given")
-    return ArchitecturesAcrossLeaveOuts(values, tuple(sorted(sizes)), Commits.of(tabulated))
+        raise ValueError(f"no seed-{SEED} run of a comparison condition on a test leave-out among the runs given")
+    return ArchitecturesAcrossLeaveOuts(values, tuple(sorted(sizes)), Commits.of(tabulated), seeds)
+
+
+def _mean_std(values: list[float]) -> str:
+    """``m ± s (n)`` in %; a single value as ``v (1)``."""
+    if len(values) == 1:
+        return f"{100 * values[0]:.1f} (1)"
+    return f"{100 * statistics.fmean(values):.1f} ± {100 * statistics.stdev(values):.1f} ({len(values)})"
