@@ -1,6 +1,7 @@
 """InnerHeldOutRouting (arch=slots_inner_held_out_attention): it holds out sentences of its own
-training set that are new combinations of heard words, its gates learn from those sentences
-only and its cores from the others only, and after the route epochs each slot reads one route."""
+training set that are new combinations of heard words, its cores learn from the others only,
+each slot keeps the route its words are most likely under on the held-out ones, and on
+episodes where only the joints say the action that route is the joints'."""
 
 from __future__ import annotations
 
@@ -54,42 +55,43 @@ def two_sentence_batch(model: InnerHeldOutRouting) -> tuple[dict, tuple, tuple]:
 
 
 @pytest.mark.parametrize("held_out", ["none", "one", "all"])
-def test_the_gates_learn_from_held_out_sentences_and_the_cores_from_the_others(held_out: str) -> None:
+def test_the_cores_learn_from_the_other_sentences_and_the_held_out_ones_score_the_routes(held_out: str) -> None:
     torch.manual_seed(0)
     model = build(ARCH).train()
-    assert isinstance(model, InnerHeldOutRouting) and model.penalty() is None
+    assert isinstance(model, InnerHeldOutRouting) and model.gates is None and model.penalty() is None
     batch, first, second = two_sentence_batch(model)
-    model.route_epochs = 1  # epoch 0 chooses routes
+    model.route_epochs = 1  # epoch 0 is the last route epoch: held-out episodes are scored
     model.held_out = {"none": set(), "one": {first}, "all": {first, second}}[held_out]
-    model.training_step(batch, 0).backward()
-    gate_grad = model.gates.log_alpha.grad
-    core_grads = [p.grad for core in model.slot_cores for p in core.parameters()]
-    assert (gate_grad is not None and bool(gate_grad.abs().sum() > 0)) == (held_out != "none")
-    assert any(g is not None and bool(g.abs().sum() > 0) for g in core_grads) == (held_out != "all")
-    if held_out == "one":  # the cores' episodes read a route each: every slot reads at least one modality
-        gates = model.readable_internals()["gates"]
-        assert gates.shape == (2, len(SLOTS), len(model.gated)) and bool((gates.sum(dim=-1) >= 1).all())
+    loss = model.training_step(batch, 0)
+    assert (loss is None) == (held_out == "all")  # nothing left to learn from
+    if loss is not None:
+        loss.backward()
+        gates = model.readable_internals()["gates"]  # the cores' episodes read a drawn route each
+        assert gates.shape == (4 - 2 * (held_out == "one"), len(SLOTS), len(model.gated))
+        assert bool((gates.sum(dim=-1) >= 1).all())
+    frames = {"none": 0, "one": 2, "all": 4}[held_out]  # episodes scored, each saying 3 / 2 / 3 frames
+    assert model._frames.tolist() == [3.0 * frames, 2.0 * frames, 3.0 * frames]
+    assert bool((model._scores < 0).all()) == (held_out != "none")
 
 
-def test_after_the_route_epochs_each_slot_reads_its_most_probable_route() -> None:
+def test_each_slot_keeps_the_route_its_words_are_most_likely_under() -> None:
     model = build(ARCH).train()
-    vision, joints = model.gated.index("vision"), model.gated.index("joints")
-    with torch.no_grad():
-        model.gates.log_alpha[:, vision] = torch.tensor([-2.0, 2.0, 2.0])  # action: vision closed
-        model.gates.log_alpha[:, joints] = torch.tensor([2.0, -2.0, 2.0])  # colour: joints closed
-    weights = model.route_log_weights().exp()
-    torch.testing.assert_close(weights.sum(dim=-1), torch.ones(len(SLOTS)))
-    expected = {"action": {"vision": 0.0, "joints": 1.0}, "colour": {"vision": 1.0, "joints": 0.0},
-                "object": {"vision": 1.0, "joints": 1.0}}
-    assert not model.choosing_routes  # route_epochs is 0 outside a fit: the kept routes
-    gates = model.gate_values()
-    for k, slot in enumerate(SLOTS):
-        assert {n: float(gates[k, m]) for m, n in enumerate(model.gated)} == expected[slot]
-    fixed = build(ARCH, "+model.prior.action=[joints]")  # a named slot has its route only
-    only_joints = [float(r[vision] == 0 and r[joints] == 1) for r in fixed.routes.tolist()]
-    assert fixed.route_log_weights().exp()[0].tolist() == only_joints
-    with pytest.raises(InstantiationException, match="penalty_weight=0.01"):
-        build(ARCH, "model.penalty_weight=0.01")
+    names = model.route_names()
+    assert names[0] == "vision+joints" and sorted(names) == ["joints", "vision", "vision+joints"]
+    torch.testing.assert_close(model.kept_routes(), torch.ones(len(SLOTS), 2))  # everything until chosen
+    model._frames[:] = 10.0
+    model._scores[:] = torch.tensor([[-5.0 if n == "joints" else -20.0 for n in names],    # action: the joints
+                                     [-1.0 if n != "joints" else -30.0 for n in names],    # colour: a tie -> widest
+                                     [-2.0 if n == "vision" else -9.0 for n in names]])    # object: vision
+    model.choose_routes()
+    kept = {slot: names[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
+    assert kept == {"action": "joints", "colour": "vision+joints", "object": "vision"}
+    assert model._frames.sum() == 0 and model._scores.abs().sum() == 0  # ready for another fit
+    assert "kept" in model.state_dict()  # the choice travels with the checkpoint
+    fixed = build(ARCH, "+model.prior.action=[joints]")  # a named slot reads its route whatever is kept
+    assert fixed.kept_routes()[0].tolist() == [float(n == "joints") for n in fixed.gated]
+    with pytest.raises(InstantiationException, match="gates=null"):
+        build(ARCH, "model.gates={init_open: 0.9, temperature: 0.667}")
 
 
 class SyntheticSentences(L.LightningDataModule):
@@ -127,17 +129,12 @@ class SyntheticSentences(L.LightningDataModule):
 
 
 @pytest.mark.long
-def test_trained_on_synthetic_episodes_each_slot_moves_to_the_route_that_composes(tmp_path: Path) -> None:
+def test_trained_on_synthetic_episodes_the_action_slot_keeps_the_route_that_composes(tmp_path: Path) -> None:
     L.seed_everything(0)
     model = build("model=slots_inner_held_out", "model.scheduler=null").train()  # no validation here
     trainer = L.Trainer(max_epochs=20, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, default_root_dir=tmp_path, limit_val_batches=0)
     trainer.fit(model, datamodule=SyntheticSentences(model))
     assert model.route_epochs == 10 and len(model.held_out) == 3
-    names = ["+".join(n for n, g in zip(model.gated, route) if g) for route in model.routes.tolist()]
-    start, end = (dict(zip(SLOTS, (dict(zip(names, row)) for row in m.route_log_weights().exp().tolist())))
-                  for m in (build("model=slots_inner_held_out"), model))
-    # the action moves to the joints, away from vision alone; colour and object the other way
-    assert end["action"]["joints"] > 2 * start["action"]["joints"] and end["action"]["vision"] < start["action"]["vision"]
-    for slot in ("colour", "object"):
-        assert end[slot]["vision"] > start[slot]["vision"] and end[slot]["joints"] < start[slot]["joints"], end
+    kept = {slot: model.route_names()[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
+    assert "vision" not in kept["action"].split("+") and "vision" in kept["colour"].split("+"), kept

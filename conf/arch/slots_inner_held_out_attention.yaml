@@ -1,7 +1,7 @@
 # @package _global_
 # Architecture: the modular read-out over spatial attention's vision (slots_attention) whose
-# gates learn from held-out sentences of its own training set instead of an L0 penalty
-# (model=slots_inner_held_out): learned end to end, from the training set alone. At
+# routes are chosen on held-out sentences of its own training set instead of learned gates
+# (model=slots_inner_held_out): no slot's modality named, no dev leave-out read. At
 # slots_prior_attention's validation-kept learning rate.
 defaults:
   - override /model: slots_inner_held_out

@@ -1,5 +1,5 @@
 """Routes learned on combinations the network has not been trained on: the modular read-out
-(``slots``) whose gates are fit by held-out combinations of its own training set, not by the
+(``slots``) whose routes are chosen by held-out combinations of its own training set, not by the
 training loss.
 
 On the trained combinations of C1-O4 vision names the action as well as the joints do, so no
@@ -11,16 +11,17 @@ their words still heard in the others), and
 - the timing and slot cores learn on the other sentences only, each slot of each episode
   reading a route (a non-empty set of the gated modalities) drawn uniformly, so that every
   route is trained and none is starved: per-slot modality dropout;
-- the gates learn on the held-out sentences only, through a mixture over the routes: each
-  slot's word is ``sum_r pi_slot(r) p_r(word)`` with the cores' predictions under each route
-  held fixed, so a route's weight grows where it names a combination its core never saw.
-  ``pi_slot`` is the product of the slot's gates' open probabilities (sigmoid of their
-  log-odds), renormalized over the non-empty routes.
+- in the last of those epochs, each held-out episode is also read under every route (without
+  gradient), and each slot's word log-likelihood is summed per route;
+- at that epoch's end each slot keeps the route under which its word is most likely on the
+  held-out sentences (the widest where two are equal), and reads it from then on while the cores
+  learn on every training sentence. Until then every slot reads everything.
 
-Then each slot keeps its most probable route, and the cores go on learning on every training
-sentence through the kept routes. What it assumes: that a sentence's words compose, so the
-route that names held-out training combinations is the one that will name held-out test
-combinations. It reads no dev or test leave-out and names no slot's modality.
+What it assumes: that a sentence's words compose, so the route that names held-out training
+combinations is the one that will name held-out test combinations. It reads no dev or test
+leave-out and names no slot's modality; the choice is the model's own, made from its training
+set (the routing search, ``comparison=dev_routing``, makes the same kind of choice on dev
+leave-outs instead).
 """
 
 from __future__ import annotations
@@ -70,61 +71,49 @@ def hold_out_sentences(sentences: Sequence[tuple[int, ...]], fraction: float, ge
 
 
 class InnerHeldOutRouting(SlotModularNetwork):
-    """``SlotModularNetwork`` whose gates learn from held-out training sentences (module docstring).
+    """``SlotModularNetwork`` whose routes are chosen on held-out training sentences (module docstring).
 
     Args:
-        route_lr: the gates' own learning rate (a parameter group of the optimizer): they learn
-            from the few held-out episodes of each batch, in part of the epochs.
-        route_fraction: the share of ``trainer.max_epochs`` (rounded up) in which routes are
+        route_fraction: the share of ``trainer.max_epochs`` (rounded up) before the routes are
             chosen; after it, each slot reads its kept route.
-        held_out_fraction: the share of the training set's distinct sentences held out then.
+        held_out_fraction: the share of the training set's distinct sentences held out until then.
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).
-        **slots: ``SlotModularNetwork``'s arguments; ``penalty_weight`` must be 0 (no L0
-            penalty: the held-out sentences decide), and the gates' temperature is unused.
+        **slots: ``SlotModularNetwork``'s arguments, with ``gates: null`` (no learned gates).
     """
 
-    def __init__(self, route_lr: float, route_fraction: float, held_out_fraction: float, seed: int | None,
-                 **slots: Any) -> None:
+    def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
                              "strictly between 0 and 1 (some epochs and sentences for each side)")
-        if self.penalty_weight != 0:
-            raise ValueError(f"penalty_weight={self.penalty_weight}: InnerHeldOutRouting's gates learn from held-out "
-                             "sentences, not from an L0 penalty; set it to 0")
+        if self.gates is not None:
+            raise ValueError("InnerHeldOutRouting chooses its routes on held-out sentences: give it gates=null "
+                             "(no hard-concrete gates to learn)")
         empty = [slot for slot, row in zip(SLOTS, self.fixed_gates.tolist()) if not math.isnan(row[0]) and not any(row)]
         if empty:
             raise ValueError(f"prior gives {empty} no modality: InnerHeldOutRouting's routes read at least one of "
                              f"{self.gated}")
-        self.route_lr, self.route_fraction, self.held_out_fraction, self.seed = (route_lr, route_fraction,
-                                                                                held_out_fraction, seed)
-        #: Every non-empty set of the gated encoders, as 0/1 gate rows ``[routes, gated]``.
-        routes = [r for r in itertools.product((0.0, 1.0), repeat=len(self.gated)) if any(r)]
+        self.route_fraction, self.held_out_fraction, self.seed = route_fraction, held_out_fraction, seed
+        #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
+        routes = sorted((r for r in itertools.product((0.0, 1.0), repeat=len(self.gated)) if any(r)), key=lambda r: -sum(r))
         self.register_buffer("routes", torch.tensor(routes), persistent=False)
-        self.register_buffer("word_slot_index", torch.tensor([max(s, 0) for s in SLOT_OF_WORD]), persistent=False)
+        #: Each slot's route (an index into ``routes``; 0, every modality, until chosen). Saved in checkpoints.
+        self.register_buffer("kept", torch.zeros(len(SLOTS), dtype=torch.long))
+        self.register_buffer("slot_of_word", torch.tensor(SLOT_OF_WORD), persistent=False)
         self.held_out: set[tuple[int, ...]] = set()
         self.route_epochs = 0
         self._generator: torch.Generator | None = None
         self._episode_gates: Tensor | None = None  # [B, slots, gated] while the cores learn
+        #: Summed log-likelihood of each slot's words under each route ``[slots, routes]``, and their frames.
+        self._scores = torch.zeros(len(SLOTS), len(routes), dtype=torch.float64)
+        self._frames = torch.zeros(len(SLOTS), dtype=torch.float64)
 
     # ----------------------------------------------------------------- routes
 
-    def route_log_weights(self) -> Tensor:
-        """``log pi`` ``[slots, routes]``: the gates' open probabilities multiplied per route,
-        renormalized over the non-empty routes; a slot fixed by ``prior`` has its route only."""
-        alpha = self.gates.log_alpha
-        log_open, log_closed = F.logsigmoid(alpha), F.logsigmoid(-alpha)
-        log_w = log_open @ self.routes.T + log_closed @ (1 - self.routes).T
-        fixed = self.fixed_gates[:, None, :]
-        is_fixed_route = (self.routes[None] == fixed).all(dim=-1)
-        log_w = torch.where(self.fixed_gates.isnan().any(dim=-1, keepdim=True), log_w,
-                            torch.where(is_fixed_route, 0.0, -math.inf))
-        return F.log_softmax(log_w, dim=-1)
-
     def kept_routes(self) -> Tensor:
-        """The gates ``[slots, gated]`` of each slot's most probable route."""
-        return self.routes[self.route_log_weights().argmax(dim=-1)]
+        """The gates ``[slots, gated]`` each slot reads outside the cores' route draws."""
+        return torch.where(self.fixed_gates.isnan(), self.routes[self.kept], self.fixed_gates)
 
     def gate_values(self) -> Tensor:
         return self.kept_routes() if self._episode_gates is None else self._episode_gates
@@ -133,8 +122,45 @@ class InnerHeldOutRouting(SlotModularNetwork):
     def choosing_routes(self) -> bool:
         return self.current_epoch < self.route_epochs
 
-    # ----------------------------------------------------------------- training
+    def route_names(self) -> list[str]:
+        return ["+".join(n for n, g in zip(self.gated, route) if g) for route in self.routes.tolist()]
 
+    @torch.no_grad()
+    def score_routes(self, held: Batch) -> None:
+        """Add the held-out episodes' word log-likelihood per slot and route (teacher-forced, every
+        slot asked)."""
+        mask, words = held[MASK], held[WORD]
+        slot_of = self.slot_of_word[words]
+        for r, route in enumerate(self.routes):
+            self._episode_gates = route.expand(mask.shape[0], len(SLOTS), -1)
+            try:
+                log_p = F.log_softmax(self(held, "teacher_forced"), dim=-1).gather(-1, words[..., None])[..., 0]
+            finally:
+                self._episode_gates = None
+            for k in range(len(SLOTS)):
+                frames = mask & (slot_of == k)
+                self._scores[k, r] += float(log_p[frames].double().sum())
+                if r == 0:
+                    self._frames[k] += float(frames.sum())
+
+    def choose_routes(self) -> None:
+        """Each slot keeps the route its words are most likely under (the widest on a tie); a slot
+        whose words no held-out episode said keeps every modality."""
+        reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
+        scores, frames = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (self._scores, self._frames))
+        names = self.route_names()
+        for k, slot in enumerate(SLOTS):
+            if frames[k] == 0:
+                log.warning("no held-out episode said a %s word in the route epochs: it keeps reading %s", slot, names[0])
+                continue
+            mean = scores[k] / frames[k]
+            self.kept[k] = int(mean.argmax())  # the first maximum: routes are widest first
+            log.info("%s keeps %s (held-out log-likelihood per word frame: %s)", slot, names[int(self.kept[k])],
+                     ", ".join(f"{n} {v:.3f}" for n, v in zip(names, mean.tolist())))
+        self._scores.zero_()
+        self._frames.zero_()
+
+    # ----------------------------------------------------------------- training
     @property
     def generator(self) -> torch.Generator:
         if self._generator is None:
@@ -162,56 +188,26 @@ class InnerHeldOutRouting(SlotModularNetwork):
         log.info("routes chosen in epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
                  len(self.held_out), "; ".join(" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(self.held_out)))
 
-    def training_step(self, batch: Batch, batch_idx: int) -> Tensor:
+    def training_step(self, batch: Batch, batch_idx: int) -> Tensor | None:
         if not self.choosing_routes:
             return super().training_step(batch, batch_idx)
         sentences = sentences_of(batch[WORD], batch[MASK]).tolist()
         held = torch.tensor([tuple(s) in self.held_out for s in sentences], device=self.device)
-        route_loss = self.route_loss(_episodes(batch, held)) if bool(held.any()) else None
-        if route_loss is not None:
-            self.log("train/route_loss", route_loss, on_step=True, on_epoch=True, batch_size=int(held.sum()),
-                     sync_dist=True)
+        if self.current_epoch == self.route_epochs - 1 and bool(held.any()):
+            self.score_routes(_episodes(batch, held))
         if bool(held.all()):
-            return route_loss
-        trained = _episodes(batch, ~held)
+            return None  # nothing to learn from here: Lightning skips the step
         drawn = torch.randint(len(self.routes), (int((~held).sum()), len(SLOTS)), generator=self.generator)
-        gates = self.routes[drawn.to(self.device)]
-        self._episode_gates = torch.where(self.fixed_gates.isnan(), gates, self.fixed_gates)
+        self._episode_gates = torch.where(self.fixed_gates.isnan(), self.routes[drawn.to(self.device)], self.fixed_gates)
         try:
-            loss = super().training_step(trained, batch_idx)
+            return super().training_step(_episodes(batch, ~held), batch_idx)
         finally:
             self._episode_gates = None
-        return loss if route_loss is None else loss + route_loss
-
-    def route_loss(self, held: Batch) -> Tensor:
-        """Cross-entropy of the held-out episodes' words under each slot's mixture over routes;
-        only the gates learn from it (the cores' predictions are taken without gradient)."""
-        mask, words = held[MASK], held[WORD]
-        per_route = []
-        with torch.no_grad():
-            for route in self.routes:
-                self._episode_gates = route.expand(mask.shape[0], len(SLOTS), -1)
-                try:
-                    per_route.append(F.log_softmax(self(held, "teacher_forced"), dim=-1))
-                finally:
-                    self._episode_gates = None
-        log_pi = self.route_log_weights()[self.word_slot_index]  # [words, routes]; n/a: same under every route
-        mixed = torch.logsumexp(torch.stack(per_route, dim=-1) + log_pi, dim=-1)
-        return F.nll_loss(mixed[mask], words[mask])
-
-    def parameter_groups(self) -> list[dict[str, Any]]:
-        """The gates in a group of their own, at ``route_lr``."""
-        gates = self.gates.log_alpha
-        return [{"params": [p for p in self.parameters() if p.requires_grad and p is not gates]},
-                {"params": [gates], "lr": self.route_lr}]
 
     def on_train_epoch_end(self) -> None:
+        if self.current_epoch == self.route_epochs - 1:
+            self.choose_routes()
         super().on_train_epoch_end()
-        weights = self.route_log_weights().exp()
-        for k, slot in enumerate(SLOTS):
-            for r, route in enumerate(self.routes.tolist()):
-                name = "+".join(n for n, g in zip(self.gated, route) if g)
-                self.log(f"routes/{slot}/{name}", weights[k, r], sync_dist=True)  # equal on every process
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_save_checkpoint(checkpoint)

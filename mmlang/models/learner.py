@@ -257,13 +257,8 @@ class LanguageLearner(L.LightningModule):
         words, lengths = decode_sentences(pred, batch[MASK])
         return {"pred": pred, "words": words, "lengths": lengths}
 
-    def parameter_groups(self) -> list[nn.Parameter] | list[dict[str, Any]]:
-        """What the optimizer updates: the trainable parameters, or groups of them with their own
-        settings (a subclass's)."""
-        return [p for p in self.parameters() if p.requires_grad]
-
     def configure_optimizers(self) -> Any:
-        optimizer = self.optimizer_factory(self.parameter_groups())
+        optimizer = self.optimizer_factory([p for p in self.parameters() if p.requires_grad])
         if self.scheduler_factory is None:
             return optimizer
         scheduler = {"scheduler": self.scheduler_factory(optimizer), "monitor": self.monitor, "interval": "epoch"}

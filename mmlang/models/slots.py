@@ -79,7 +79,8 @@ class SlotModularNetwork(LanguageLearner):
         encoders: as ``LanguageLearner``.
         always_read: encoders every slot reads ungated (the language input).
         slot_core: builds each slot's core (and the timing core) from ``in_features=``.
-        gates: ``{init_open, temperature}`` of the hard-concrete gates.
+        gates: ``{init_open, temperature}`` of the hard-concrete gates; ``None`` for a subclass
+            that sets its gates otherwise (``gate_values``).
         penalty_weight: weight of the expected number of open gates in the training loss.
         gate_cost: ``gate`` (each open gate costs 1) or ``width`` (its encoder's output width
             over the mean width of the gated encoders; module docstring).
@@ -89,7 +90,7 @@ class SlotModularNetwork(LanguageLearner):
     """
 
     def __init__(self, encoders: Mapping[str, Encoder] | Sequence[Encoder], always_read: Sequence[str],
-                 slot_core: Callable[..., RecurrentCore], gates: Mapping[str, float], penalty_weight: float,
+                 slot_core: Callable[..., RecurrentCore], gates: Mapping[str, float] | None, penalty_weight: float,
                  prior: Mapping[str, Sequence[str]], gate_cost: str = "gate", **shared: Any) -> None:
         super().__init__(encoders, **shared)
         unknown = [n for n in always_read if n not in self.encoders]
@@ -99,7 +100,7 @@ class SlotModularNetwork(LanguageLearner):
         self.gated = [n for n in self.encoders if n not in self.always_read]
         if not self.gated:
             raise ValueError("SlotModularNetwork needs at least one gated encoder (one not in always_read)")
-        self.gates = HardConcreteGates(len(SLOTS), len(self.gated), **gates)
+        self.gates = HardConcreteGates(len(SLOTS), len(self.gated), **gates) if gates is not None else None
         self.penalty_weight = penalty_weight
         widths = torch.tensor([float(self.encoders[n].out_features) for n in self.gated])
         costs = {"gate": torch.ones_like(widths), "width": widths / widths.mean()}
@@ -146,7 +147,7 @@ class SlotModularNetwork(LanguageLearner):
 
     def penalty(self) -> Tensor | None:
         learned = self.fixed_gates.isnan()
-        if self.penalty_weight == 0 or not bool(learned.any()):
+        if self.gates is None or self.penalty_weight == 0 or not bool(learned.any()):
             return None
         return self.penalty_weight * (self.gates.expected_open() * self.gate_costs)[learned].sum()
 
