@@ -86,6 +86,7 @@ def test_each_slot_keeps_the_route_its_words_are_most_likely_under() -> None:
     model.choose_routes()
     kept = {slot: names[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
     assert kept == {"action": "joints", "colour": "vision+joints", "object": "vision"}
+    assert model.choices()["routes"] == kept and model.choices()["route_scores"]["action"]["joints"] == -0.5
     assert model._frames.sum() == 0 and model._scores.abs().sum() == 0  # ready for another fit
     assert "kept" in model.state_dict()  # the choice travels with the checkpoint
     fixed = build(ARCH, "+model.prior.action=[joints]")  # a named slot reads its route whatever is kept

@@ -97,7 +97,8 @@ class StudyReport(L.Callback):
     def _context(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, Any]:
         """What the run was: config, datasets, provenance, per-phase times, size, resume, and
         memory: the peak it owned (``peak_memory_gib``) and the peak resident size, mapped
-        dataset pages included (``peak_resident_gib``; ``mmlang.memory``)."""
+        dataset pages included (``peak_resident_gib``; ``mmlang.memory``); and what the model
+        chose in training, where it says (``choices``: ``LanguageLearner.choices``)."""
         datamodule = trainer.datamodule
         owned = self.memory.stop()
         specs = getattr(datamodule, "specs", {})
@@ -114,6 +115,7 @@ class StudyReport(L.Callback):
             "peak_memory_gib": None if owned is None else owned / 2**30,
             "peak_resident_gib": peak_resident_bytes() / 2**30,
             "cpu": self._cpu_use(),
+            **({"choices": choices} if (choices := getattr(pl_module, "choices", dict)()) else {}),
         }
 
     def _cpu_use(self) -> dict[str, Any]:

@@ -108,6 +108,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         #: Summed log-likelihood of each slot's words under each route ``[slots, routes]``, and their frames.
         self._scores = torch.zeros(len(SLOTS), len(routes), dtype=torch.float64)
         self._frames = torch.zeros(len(SLOTS), dtype=torch.float64)
+        #: ``{slot: {route: held-out log-likelihood per word frame}}`` of the last choice.
+        self.route_scores: dict[str, dict[str, float]] = {}
 
     # ----------------------------------------------------------------- routes
 
@@ -149,16 +151,26 @@ class InnerHeldOutRouting(SlotModularNetwork):
         reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
         scores, frames = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (self._scores, self._frames))
         names = self.route_names()
+        self.route_scores = {}
         for k, slot in enumerate(SLOTS):
             if frames[k] == 0:
                 log.warning("no held-out episode said a %s word in the route epochs: it keeps reading %s", slot, names[0])
                 continue
             mean = scores[k] / frames[k]
+            self.route_scores[slot] = dict(zip(names, mean.tolist()))
             self.kept[k] = int(mean.argmax())  # the first maximum: routes are widest first
             log.info("%s keeps %s (held-out log-likelihood per word frame: %s)", slot, names[int(self.kept[k])],
                      ", ".join(f"{n} {v:.3f}" for n, v in zip(names, mean.tolist())))
         self._scores.zero_()
         self._frames.zero_()
+
+    def choices(self) -> dict[str, Any]:
+        """Each slot's route, the held-out sentences, and each route's held-out log-likelihood per
+        word frame (the choice's evidence, from the fit that chose it)."""
+        return {"routes": {slot: "+".join(n for n, g in zip(self.gated, gates) if g)
+                           for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
+                "held_out": [" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(self.held_out)],
+                "route_scores": self.route_scores}
 
     # ----------------------------------------------------------------- training
     @property
@@ -185,8 +197,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if not self.held_out:
             raise ValueError(f"no sentence of the {len(set(sentences))} in the training set can be held out with each "
                              "of its words still heard in the others: InnerHeldOutRouting needs more combinations")
-        log.info("routes chosen in epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
-                 len(self.held_out), "; ".join(" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(self.held_out)))
+        log.info("routes chosen after epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
+                 len(self.held_out), "; ".join(self.choices()["held_out"]))
 
     def training_step(self, batch: Batch, batch_idx: int) -> Tensor | None:
         if not self.choosing_routes:
@@ -211,13 +223,15 @@ class InnerHeldOutRouting(SlotModularNetwork):
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_save_checkpoint(checkpoint)
-        checkpoint["inner_held_out"] = {"generator": self.generator.get_state(), "held_out": sorted(self.held_out)}
+        checkpoint["inner_held_out"] = {"generator": self.generator.get_state(), "held_out": sorted(self.held_out),
+                                        "route_scores": self.route_scores}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
         if "inner_held_out" in checkpoint:
             self.generator.set_state(checkpoint["inner_held_out"]["generator"])
             self.held_out = {tuple(s) for s in checkpoint["inner_held_out"]["held_out"]}
+            self.route_scores = checkpoint["inner_held_out"]["route_scores"]
 
 
 def _episodes(batch: Batch, index: Tensor) -> Batch:

@@ -175,6 +175,11 @@ class LanguageLearner(L.LightningModule):
         """A term added to the training loss (a regularizer of the architecture's own), or None."""
         return None
 
+    def choices(self) -> dict[str, Any]:
+        """What the network chose in training that a reader of results.json should see (plain
+        values; e.g. the route each word slot kept); empty when it makes no such choice."""
+        return {}
+
     def state_modules(self) -> dict[str, nn.Module]:
         """The modules whose output is the network's state frame by frame, by name: each
         returns ``[B, t, features]`` (or a tuple starting with it) for the ``t`` frames it is
