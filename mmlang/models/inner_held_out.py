@@ -124,8 +124,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
     def choosing_routes(self) -> bool:
         return self.current_epoch < self.route_epochs
 
+    def route_name(self, gates: Sequence[float]) -> str:
+        """``vision+joints``, ``joints``, ...: the gated encoders a gate row opens."""
+        return "+".join(n for n, g in zip(self.gated, gates) if g)
+
     def route_names(self) -> list[str]:
-        return ["+".join(n for n, g in zip(self.gated, route) if g) for route in self.routes.tolist()]
+        return [self.route_name(route) for route in self.routes.tolist()]
 
     @torch.no_grad()
     def score_routes(self, held: Batch) -> None:
@@ -167,12 +171,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
     def choices(self) -> dict[str, Any]:
         """Each slot's route, the held-out sentences, and each route's held-out log-likelihood per
         word frame (the choice's evidence, from the fit that chose it)."""
-        return {"routes": {slot: "+".join(n for n, g in zip(self.gated, gates) if g)
-                           for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
+        return {"routes": {slot: self.route_name(gates) for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
                 "held_out": [" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(self.held_out)],
                 "route_scores": self.route_scores}
 
     # ----------------------------------------------------------------- training
+
     @property
     def generator(self) -> torch.Generator:
         if self._generator is None:
