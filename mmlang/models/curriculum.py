@@ -9,12 +9,12 @@ the study's neuron order ``MASK_NEURON_SLOTS`` (object, colour, action).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import torch
 from torch import Tensor
 
 from mmlang.language import NA, SLOT_OF_WORD, SLOTS
+from mmlang.seeding import SeededDraws
 
 MASK_NEURON_SLOTS: tuple[str, ...] = ("object", "colour", "action")
 #: For each mask neuron, the index of its slot in ``SLOTS``.
@@ -36,29 +36,20 @@ def mask_words(words: Tensor, slot_mask: Tensor) -> Tensor:
     return torch.where((slot_of < 0) | active, words, NA)
 
 
-class SlotCurriculum:
+class SlotCurriculum(SeededDraws):
     """Draws one mask configuration per sentence: how many slots are active, then which.
 
     The number of active slots k is drawn with ``active_probs`` (for k = 1, 2, 3; the study's
     15/45/40 % are in ``conf/model/fusion.yaml``, their one source); the k slots
-    are uniform among the subsets of that size. A dedicated generator keeps the draws
-    independent of other randomness (dropout, shuffling); it is seeded with ``seed``, or
-    with ``torch.initial_seed()`` at the first draw (so ``lightning.seed_everything`` fixes it).
+    are uniform among the subsets of that size, drawn by the generator of ``SeededDraws``.
     """
 
     def __init__(self, active_probs: Sequence[float], seed: int | None) -> None:
         probs = torch.tensor([float(p) for p in active_probs])
         if probs.shape != (len(SLOTS),) or (probs < 0).any() or abs(float(probs.sum()) - 1) > 1e-6:
             raise ValueError(f"active_probs must be {len(SLOTS)} probabilities summing to 1, got {list(active_probs)}")
+        super().__init__(seed)
         self.active_probs = probs
-        self.seed = seed
-        self._generator: torch.Generator | None = None
-
-    @property
-    def generator(self) -> torch.Generator:
-        if self._generator is None:
-            self._generator = torch.Generator().manual_seed(torch.initial_seed() if self.seed is None else self.seed)
-        return self._generator
 
     def draw(self, batch_size: int, device: torch.device | str | None = None) -> Tensor:
         """A mask ``[batch_size, 3]`` (``SLOTS`` order) for a batch of sentences."""
@@ -66,10 +57,3 @@ class SlotCurriculum:
         # A uniform random permutation per row; the slots holding its k smallest values are active.
         permutation = torch.rand(batch_size, len(SLOTS), generator=self.generator).argsort(dim=1)
         return (permutation < n_active.unsqueeze(1)).to(device)
-
-    def state_dict(self) -> dict[str, Any]:
-        """The generator's state, so that a resumed run continues the same draws."""
-        return {"generator": self.generator.get_state()}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.generator.set_state(state["generator"])

@@ -41,6 +41,7 @@ from mmlang.keys import MASK, WORD
 from mmlang.language import SLOT_OF_WORD, SLOTS, VOCABULARY
 from mmlang.models.learner import Batch
 from mmlang.models.slots import SlotModularNetwork
+from mmlang.seeding import SeededDraws
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if empty:
             raise ValueError(f"prior gives {empty} no modality: InnerHeldOutRouting's routes read at least one of "
                              f"{self.gated}")
-        self.route_fraction, self.held_out_fraction, self.seed = route_fraction, held_out_fraction, seed
+        self.route_fraction, self.held_out_fraction = route_fraction, held_out_fraction
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
         routes = sorted((r for r in itertools.product((0.0, 1.0), repeat=len(self.gated)) if any(r)), key=lambda r: -sum(r))
         self.register_buffer("routes", torch.tensor(routes), persistent=False)
@@ -103,7 +104,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         self.register_buffer("slot_of_word", torch.tensor(SLOT_OF_WORD), persistent=False)
         self.held_out: set[tuple[int, ...]] = set()
         self.route_epochs = 0
-        self._generator: torch.Generator | None = None
+        self.draws = SeededDraws(seed)
         self._episode_gates: Tensor | None = None  # [B, slots, gated] while the cores learn
         #: Summed log-likelihood of each slot's words under each route ``[slots, routes]``, and their frames.
         self._scores = torch.zeros(len(SLOTS), len(routes), dtype=torch.float64)
@@ -177,12 +178,6 @@ class InnerHeldOutRouting(SlotModularNetwork):
 
     # ----------------------------------------------------------------- training
 
-    @property
-    def generator(self) -> torch.Generator:
-        if self._generator is None:
-            self._generator = torch.Generator().manual_seed(torch.initial_seed() if self.seed is None else self.seed)
-        return self._generator
-
     def on_fit_start(self) -> None:
         """Hold out sentences of the training set (the DataModule's ``train`` split)."""
         datamodule = self.trainer.datamodule
@@ -193,14 +188,15 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if max_epochs is None or max_epochs < 1:
             raise ValueError(f"trainer.max_epochs={max_epochs}: InnerHeldOutRouting chooses routes in the first "
                              f"route_fraction={self.route_fraction} of the epochs, so it needs a number of epochs")
-        train = datamodule.dataset("train").td
-        sentences = [tuple(s) for s in sentences_of(train[WORD], train[MASK]).tolist()]
         self.route_epochs = math.ceil(self.route_fraction * max_epochs)
         if not self.held_out:  # a resumed run has it from its checkpoint
-            self.held_out = hold_out_sentences(sentences, self.held_out_fraction, self.generator)
-        if not self.held_out:
-            raise ValueError(f"no sentence of the {len(set(sentences))} in the training set can be held out with each "
-                             "of its words still heard in the others: InnerHeldOutRouting needs more combinations")
+            train = datamodule.dataset("train").td
+            sentences = [tuple(s) for s in sentences_of(train[WORD], train[MASK]).tolist()]
+            self.held_out = hold_out_sentences(sentences, self.held_out_fraction, self.draws.generator)
+            if not self.held_out:
+                raise ValueError(f"no sentence of the {len(set(sentences))} in the training set can be held out with "
+                                 "each of its words still heard in the others: InnerHeldOutRouting needs more "
+                                 "combinations")
         log.info("routes chosen after epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
                  len(self.held_out), "; ".join(self.choices()["held_out"]))
 
@@ -213,7 +209,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
             self.score_routes(_episodes(batch, held))
         if bool(held.all()):
             return None  # nothing to learn from here: Lightning skips the step
-        drawn = torch.randint(len(self.routes), (int((~held).sum()), len(SLOTS)), generator=self.generator)
+        drawn = torch.randint(len(self.routes), (int((~held).sum()), len(SLOTS)), generator=self.draws.generator)
         self._episode_gates = torch.where(self.fixed_gates.isnan(), self.routes[drawn.to(self.device)], self.fixed_gates)
         try:
             return super().training_step(_episodes(batch, ~held), batch_idx)
@@ -227,13 +223,13 @@ class InnerHeldOutRouting(SlotModularNetwork):
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_save_checkpoint(checkpoint)
-        checkpoint["inner_held_out"] = {"generator": self.generator.get_state(), "held_out": sorted(self.held_out),
+        checkpoint["inner_held_out"] = {**self.draws.state_dict(), "held_out": sorted(self.held_out),
                                         "route_scores": self.route_scores}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
         if "inner_held_out" in checkpoint:
-            self.generator.set_state(checkpoint["inner_held_out"]["generator"])
+            self.draws.load_state_dict(checkpoint["inner_held_out"])
             self.held_out = {tuple(s) for s in checkpoint["inner_held_out"]["held_out"]}
             self.route_scores = checkpoint["inner_held_out"]["route_scores"]
 

@@ -11,28 +11,27 @@ evaluation, and knows nothing of which word a stream should serve.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import torch
 from torch import Tensor
 
+from mmlang.seeding import SeededDraws
 
-class ModalityDropout:
+
+class ModalityDropout(SeededDraws):
     """Per episode, drops at most one of the named encoders' outputs: encoder ``m`` with
     probability ``probs[m]``, none with ``1 - sum(probs)`` (two streams are never dropped at
-    once, which would leave an episode with nothing to describe). A dedicated generator, seeded
-    like the curriculum's (``seed``, or ``torch.initial_seed()`` at the first draw), keeps the
-    draws independent of other randomness; its state is saved in checkpoints."""
+    once, which would leave an episode with nothing to describe), drawn by the generator of
+    ``SeededDraws``."""
 
     def __init__(self, probs: Mapping[str, float], seed: int | None) -> None:
         bad = {name: p for name, p in probs.items() if not 0 <= float(p) < 1}
         if not probs or bad or sum(map(float, probs.values())) > 1 + 1e-9:
             raise ValueError(f"modality_dropout.probs={dict(probs)}: give each dropped encoder a probability in "
                              "[0, 1), at most 1 in sum (at most one stream is dropped per episode)")
+        super().__init__(seed)
         self.names = tuple(probs)
         self.probs = torch.tensor([1 - sum(map(float, probs.values())), *map(float, probs.values())])
-        self.seed = seed
-        self._generator: torch.Generator | None = None
 
     def check(self, encoders: Sequence[str], feedback: Sequence[str]) -> None:
         """Refuse names that are not the model's encoders, or that carry the fed-back words."""
@@ -42,20 +41,7 @@ class ModalityDropout:
                              f"({', '.join(n for n in encoders if n not in feedback)}); the language stream carries "
                              "the words and mask neurons and is not dropped")
 
-    @property
-    def generator(self) -> torch.Generator:
-        if self._generator is None:
-            self._generator = torch.Generator().manual_seed(torch.initial_seed() if self.seed is None else self.seed)
-        return self._generator
-
     def draw(self, batch_size: int, device: torch.device | str | None = None) -> dict[str, Tensor]:
         """``{encoder: keep [batch_size] bool}``: False where that episode's stream is dropped."""
         dropped = torch.multinomial(self.probs, batch_size, replacement=True, generator=self.generator)
         return {name: (dropped != k + 1).to(device) for k, name in enumerate(self.names)}
-
-    def state_dict(self) -> dict[str, Any]:
-        """The generator's state, so that a resumed run continues the same draws."""
-        return {"generator": self.generator.get_state()}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.generator.set_state(state["generator"])
