@@ -4,6 +4,7 @@ invalidated, refused when corrupted)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -226,3 +227,31 @@ def test_changed_weights_make_a_new_cache_and_corruption_is_refused(tmp_path: Pa
     features_file.write_bytes(bytes(data))
     with pytest.raises(DatasetError, match="corrupted"):
         load_features(split_dir, changed)
+
+
+@pytest.mark.long
+def test_onnxruntime_caches_its_own_features_within_one_fp16_step_of_eager(split_dir: Path) -> None:
+    """The opt-in runtime reads the default read-out out of the same rendered frames: a cache of
+    its own (eager's digest, and so every existing cache, unchanged), every value within one
+    fp16 step of eager's (relative 2^-10; absolute 2^-12 near zero, where both sum in float32 in
+    other orders), and a frame's bytes independent of the frames beside it."""
+    eager, ort = lite0(), lite0(runtime="onnxruntime")
+    assert "runtime" not in eager.fingerprint and "onnxruntime" in ort.fingerprint
+    assert "cpu_kernel_flags" in ort.fingerprint  # its kernels follow the CPU, not the pin
+    assert cache_directory(split_dir, ort) != cache_directory(split_dir, eager)
+    compute_features(split_dir, ort, progress=False)
+    split = open_split(split_dir)
+    cached, mask = load_features(split_dir, ort), split["mask"]
+    reference = torch.stack([eager(frames) for frames in split["pixels"]]).half()
+    assert torch.allclose(cached[mask].float(), reference[mask].float(), rtol=2**-10, atol=2**-12)
+    assert (cached[mask] != reference[mask]).float().mean() < 0.05
+    first = split["pixels"][0, : int(split["length"][0])]
+    assert torch.equal(ort(first[:3]), ort(first)[:3])
+
+
+def test_an_unknown_or_missing_runtime_is_refused_at_construction(monkeypatch: pytest.MonkeyPatch) -> None:
+    with pytest.raises(ValueError, match=r"runtime='openvino': choose one of \['eager', 'onnxruntime'\]"):
+        lite0(runtime="openvino")
+    monkeypatch.setitem(sys.modules, "onnxruntime", None)  # as where the extra is not installed
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[runtime\]'"):
+        lite0(runtime="onnxruntime")

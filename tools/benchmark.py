@@ -54,6 +54,7 @@ import torch
 
 from mmlang.keys import LENGTH, MASK, WORD
 from mmlang.memory import cpu_seconds
+from mmlang.models.encoders.runtimes import ReadOutModule
 
 if TYPE_CHECKING:
     from mmlang.sim.world import WorldConfig
@@ -355,18 +356,7 @@ def bench_kernels(size: tuple[int, int], episodes: int, steps: int) -> dict:
     return result
 
 
-class _ReadOut(torch.nn.Module):
-    """A frozen backbone's ``read_out`` as a module, for ``torch.compile`` and ONNX export."""
-
-    def __init__(self, backbone: torch.nn.Module) -> None:
-        super().__init__()
-        self.backbone = backbone
-
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
-        return self.backbone.read_out(images)
-
-
-def _runtimes(read_out: _ReadOut, example: torch.Tensor, threads: int, folder: Path) -> dict:
+def _runtimes(read_out: ReadOutModule, example: torch.Tensor, threads: int, folder: Path) -> dict:
     """name -> (callable on a chunk of network input, set-up seconds): PyTorch eager,
     torch.compile, and the ONNX model in ONNX Runtime and OpenVINO (fp32, this many threads)."""
     try:
@@ -446,7 +436,7 @@ def bench_backbone(size: tuple[int, int], episodes: int) -> dict:
     start = time.perf_counter()
     chunks = [backbone.images(part) for part in pixels.split(chunk)]
     preprocess_fps = frames / (time.perf_counter() - start)
-    read_out = _ReadOut(backbone).eval()
+    read_out = ReadOutModule(backbone.read_out).eval()
     with FlopCounterMode(display=False) as counter:
         read_out(chunks[0])
     flops_per_frame = counter.get_total_flops() / chunk

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up mmlang on a fresh Debian machine: a Vulkan driver for SAPIEN, a virtual environment in
-# .venv, and the package with its test extras. Idempotent and quiet on a second run.
+# .venv, and the package with its test extras and ONNX Runtime (the opt-in backbone runtime the
+# tests check). Idempotent and quiet on a second run.
 # Without an NVIDIA GPU the renderer is Mesa's lavapipe, the newest the distribution offers
 # (Debian 12: from bookworm-backports; its own Mesa 22 is refused by SAPIEN); SwiftShader
 # (Debian's chromium) is installed only if SAPIEN accepts no lavapipe.
@@ -42,7 +43,7 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
   fi
   echo "[setup] installing mmlang and its dependencies into .venv"
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e '.[dev]'
+  .venv/bin/python -m pip install -q -e '.[dev,runtime]'
   touch "$stamp"
 fi
 

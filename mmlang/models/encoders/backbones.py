@@ -16,6 +16,8 @@ the best:
 - ``input_scale``: frames (cropped or not) are enlarged by this factor before the network (a
   5 cm object spans 8 pixels at 128x72; ImageNet networks were trained on objects of 100+).
   Cropping first buys the enlargement for fewer pixels.
+- ``runtime``: where the network and pooling run, ``eager`` or ``onnxruntime`` (faster, not
+  ISA-independent: ``runtimes.py``).
 
 ``fingerprint`` names all of it plus the weights and the CPU kernels (``mmlang.kernels``), so a
 cache made otherwise is never reused.
@@ -54,6 +56,7 @@ from torch.nn import functional as F
 
 from mmlang import kernels
 from mmlang.models.encoders.images import IMAGENET_MEAN, IMAGENET_STD, WeightsUnavailableError, frames_to_images
+from mmlang.models.encoders.runtimes import OnnxReadOut, check_runtime, runtime_identity
 from mmlang.models.encoders.weights import file_identity, torchvision_state
 
 #: Bump when the way features are computed changes (stale caches are then recomputed).
@@ -95,8 +98,9 @@ class FrozenBackbone(nn.Module, ABC):
     STD: tuple[float, float, float] = IMAGENET_STD
 
     def __init__(self, layers: Sequence[str], pool: str | Sequence[str], grid: Sequence[int],
-                 crop: Sequence[float] | None, input_scale: float, chunk_size: int = 64) -> None:
+                 crop: Sequence[float] | None, input_scale: float, runtime: str = "eager", chunk_size: int = 64) -> None:
         super().__init__()
+        check_runtime(runtime)
         unknown = [layer for layer in layers if layer not in self.LAYERS]
         if not layers or unknown:
             raise ValueError(f"{type(self).__name__} layers={list(layers)}: choose one or more of {sorted(self.LAYERS)}")
@@ -112,7 +116,7 @@ class FrozenBackbone(nn.Module, ABC):
             raise ValueError(f"input_scale={input_scale} must be between 0.25 and 8")
         self.layers, self.pools, self.grid = list(layers), pools, (int(grid[0]), int(grid[1]))
         self.crop = None if crop is None else tuple(float(c) for c in crop)
-        self.input_scale, self.chunk_size = float(input_scale), chunk_size
+        self.input_scale, self.chunk_size, self.runtime = float(input_scale), chunk_size, runtime
         self.feature_size = self.layout()[-1].stop
         self.register_buffer("mean", torch.tensor(self.MEAN), persistent=False)
         self.register_buffer("std", torch.tensor(self.STD), persistent=False)
@@ -121,10 +125,12 @@ class FrozenBackbone(nn.Module, ABC):
                     **({"crop": list(self.crop)} if self.crop is not None else {})}
         #: Everything that decides the features: a cache with another fingerprint is stale.
         self.fingerprint = json.dumps({"backbone": type(self).__name__, "weights": self.weights_id(),
-                                       "format": FEATURE_FORMAT, "kernels": kernels.identity(), **read_out},
-                                      sort_keys=True)
+                                       "format": FEATURE_FORMAT, "kernels": kernels.identity(), **read_out,
+                                       **runtime_identity(runtime)}, sort_keys=True)
         network, self._maps = self.load()
         self.__dict__["_network"] = network  # not a submodule: outside state_dict and checkpoints
+        #: ``read_out`` where ``runtime`` runs it.
+        self._run_read_out = self.read_out if runtime == "eager" else OnnxReadOut(self.read_out)
         self.eval()
 
     @abstractmethod
@@ -247,7 +253,8 @@ class FrozenBackbone(nn.Module, ABC):
 
     @torch.no_grad()
     def forward(self, pixels: Tensor) -> Tensor:
-        out = [self.read_out(self.images(chunk)) for chunk in pixels.reshape(-1, *pixels.shape[-3:]).split(self.chunk_size)]
+        out = [self._run_read_out(self.images(chunk))
+               for chunk in pixels.reshape(-1, *pixels.shape[-3:]).split(self.chunk_size)]
         return torch.cat(out).reshape(*pixels.shape[:-3], self.feature_size)
 
 

@@ -20,3 +20,4 @@ backbone:
   grid: [3, 4]        # rows, cols of the grid pool
   crop: [0.3, 1.0, 0.15, 0.85]  # [top, bottom, left, right] fractions kept; null: the whole frame
   input_scale: 1.6    # enlarge (the crop) before the network; the whole frame at 2.0 costs 4x
+  runtime: eager      # or onnxruntime: several times faster features, not the same bytes on every CPU (mmlang/models/encoders/runtimes.py)

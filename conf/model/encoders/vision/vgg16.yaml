@@ -17,3 +17,4 @@ backbone:
   grid: [7, 7]
   crop: null          # [top, bottom, left, right] fractions kept before the network; null: whole frame
   input_scale: 1.0
+  runtime: eager      # or onnxruntime: several times faster features, not the same bytes on every CPU (mmlang/models/encoders/runtimes.py)
