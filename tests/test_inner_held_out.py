@@ -1,7 +1,8 @@
 """InnerHeldOutRouting (arch=slots_inner_held_out_attention): it holds out sentences of its own
 training set that are new combinations of heard words, its cores learn from the others only,
 each slot keeps the route its words are most likely under on the held-out ones, and on
-episodes where only the joints say the action that route is the joints'."""
+episodes where only the joints say the action that route is the joints'; with restart it then
+trains again from its initial parameters (arch=slots_inner_held_out_restart_attention)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,13 @@ from pathlib import Path
 
 import lightning as L
 import pytest
+from lightning.pytorch.callbacks import ModelCheckpoint
 import torch
 from hydra.errors import InstantiationException
 from tensordict import TensorDict
 from torch.utils.data import DataLoader
 
+from mmlang.callbacks import RandomStateResume
 from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
 from mmlang.keys import INTERACTION, JOINTS, LENGTH, MASK, WORD
 from mmlang.language import NA, SLOTS, WORD_ID
@@ -139,3 +142,68 @@ def test_trained_on_synthetic_episodes_the_action_slot_keeps_the_route_that_comp
     assert model.route_epochs == 10 and len(model.held_out) == 3
     kept = {slot: model.route_names()[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
     assert "vision" not in kept["action"].split("+") and "vision" in kept["colour"].split("+"), kept
+
+
+RESTART = "arch=slots_inner_held_out_restart_attention"
+
+
+class RecordRestart(L.Callback):
+    """The parameters at the fit's start, and what the first step after the route epochs sees."""
+
+    def __init__(self) -> None:
+        self.initial: dict[str, torch.Tensor] = {}
+        self.first_step: dict[str, object] = {}
+
+    def on_fit_start(self, trainer: L.Trainer, model: InnerHeldOutRouting) -> None:
+        self.initial = {n: p.detach().clone() for n, p in model.named_parameters()}
+
+    def on_train_epoch_start(self, trainer: L.Trainer, model: InnerHeldOutRouting) -> None:
+        if trainer.current_epoch == model.route_epochs:  # before the model's own hook restarts it
+            self.first_step["kept"] = model.kept.clone()
+            self.first_step["old optimizer"] = trainer.optimizers[0]
+
+    def on_train_batch_start(self, trainer: L.Trainer, model: InnerHeldOutRouting, batch: object, batch_idx: int) -> None:
+        if trainer.current_epoch == model.route_epochs and batch_idx == 0:
+            optimizer = trainer.optimizers[0]
+            self.first_step.update(parameters={n: p.detach().clone() for n, p in model.named_parameters()},
+                                   kept_now=model.kept.clone(), state=len(optimizer.state),
+                                   new_optimizer=optimizer is not self.first_step["old optimizer"])
+
+
+def fit_synthetic(model: InnerHeldOutRouting, root: Path, max_epochs: int, *callbacks: L.Callback,
+                  ckpt_path: Path | None = None) -> L.Trainer:
+    trainer = L.Trainer(max_epochs=max_epochs, logger=False, enable_progress_bar=False, enable_model_summary=False,
+                        default_root_dir=root, limit_val_batches=0, callbacks=list(callbacks))
+    trainer.fit(model, datamodule=SyntheticSentences(model, repeats=2), ckpt_path=ckpt_path)
+    return trainer
+
+
+@pytest.mark.long
+def test_with_restart_the_network_trains_again_from_its_initial_parameters_through_the_kept_routes(
+        tmp_path: Path) -> None:
+    """After the route epochs: the fit's initial parameters, an empty new optimizer, the kept
+    routes; and a run resumed from the last route epoch's checkpoint ends where an uninterrupted
+    one does."""
+    L.seed_everything(0)
+    model = build(RESTART, "model.scheduler=null", "model.route_fraction=0.5").train()
+    assert model.restart
+    record = RecordRestart()
+    every_epoch = ModelCheckpoint(dirpath=tmp_path / "whole", filename="{epoch}", save_top_k=-1)
+    fit_synthetic(model, tmp_path, 4, record, every_epoch, RandomStateResume())
+    assert model.route_epochs == 2
+    for name, value in record.first_step["parameters"].items():
+        assert torch.equal(value, record.initial[name]), name
+    assert record.first_step["state"] == 0 and record.first_step["new_optimizer"]
+    assert torch.equal(record.first_step["kept_now"], record.first_step["kept"])  # the choice survives
+    assert not all(torch.equal(p, record.initial[n]) for n, p in model.named_parameters())  # and it trained on
+    L.seed_everything(1)  # the resumed run's states come from the checkpoint, not from here
+    resumed = build(RESTART, "model.scheduler=null", "model.route_fraction=0.5").train()
+    fit_synthetic(resumed, tmp_path, 4, RandomStateResume(), ckpt_path=tmp_path / "whole" / "epoch=1.ckpt")
+    for (name, a), b in zip(model.state_dict().items(), resumed.state_dict().values()):
+        assert torch.equal(a, b), name
+
+
+def test_a_restart_needs_an_epoch_after_the_route_epochs(tmp_path: Path) -> None:
+    model = build(RESTART, "model.scheduler=null", "model.route_fraction=0.9").train()
+    with pytest.raises(ValueError, match="no epoch for the restarted training"):
+        fit_synthetic(model, tmp_path, 1)

@@ -13,3 +13,5 @@ penalty_weight: 0          # nothing to charge
 route_fraction: 0.5        # of trainer.max_epochs (rounded up): routes are chosen, then kept
 held_out_fraction: 0.25    # of the training set's distinct sentences, each word still heard in the others
 seed: null                 # null: torch.initial_seed() (set by seed_everything), as the curriculum
+# With restart (false unless set, as arch=slots_inner_held_out_restart_attention does), it trains
+# again from its initial parameters once the routes are chosen.

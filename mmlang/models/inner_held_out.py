@@ -16,6 +16,12 @@ their words still heard in the others), and
 - at that epoch's end each slot keeps the route under which its word is most likely on the
   held-out sentences (the widest where two are equal), and reads it from then on while the cores
   learn on every training sentence. Until then every slot reads everything.
+- with ``restart``, the network then starts its training again: its parameters back to their
+  values at the fit's start, a new optimizer and learning-rate schedule, and the remaining epochs
+  on every sentence through the kept routes. The routes are found by a first training, the
+  network is trained by a second, as if the routes had been given (but they were not: nothing
+  is named); the first training's cores, fitted through random routes on three quarters of the
+  sentences, are not carried into the second.
 
 What it assumes: that a sentence's words compose, so the route that names held-out training
 combinations is the one that will name held-out test combinations. It reads no dev or test
@@ -80,10 +86,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
         held_out_fraction: the share of the training set's distinct sentences held out until then.
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).
+        restart: after the choice, train again from the fit's initial parameters (above).
         **slots: ``SlotModularNetwork``'s arguments, with ``gates: null`` (no learned gates).
     """
 
-    def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, **slots: Any) -> None:
+    def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, restart: bool = False,
+                 **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
@@ -95,7 +103,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if empty:
             raise ValueError(f"prior gives {empty} no modality: InnerHeldOutRouting's routes read at least one of "
                              f"{self.gated}")
-        self.route_fraction, self.held_out_fraction = route_fraction, held_out_fraction
+        self.route_fraction, self.held_out_fraction, self.restart = route_fraction, held_out_fraction, restart
+        #: With ``restart``: the parameters at the fit's start, kept (and checkpointed) until the restart.
+        self._initial: dict[str, Tensor] | None = None
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
         routes = sorted((r for r in itertools.product((0.0, 1.0), repeat=len(self.gated)) if any(r)), key=lambda r: -sum(r))
         self.register_buffer("routes", torch.tensor(routes), persistent=False)
@@ -199,6 +209,26 @@ class InnerHeldOutRouting(SlotModularNetwork):
                                  "combinations")
         log.info("routes chosen after epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
                  len(self.held_out), "; ".join(self.choices()["held_out"]))
+        if self.restart and self.route_epochs >= max_epochs:
+            raise ValueError(f"trainer.max_epochs={max_epochs} with route_fraction={self.route_fraction} leaves no "
+                             "epoch for the restarted training: raise max_epochs or lower route_fraction")
+        if self.restart and self.trainer.ckpt_path is None:  # a fresh fit; a resumed one has them from its checkpoint
+            self._initial = {name: p.detach().clone() for name, p in self.named_parameters()}
+
+    def on_train_epoch_start(self) -> None:
+        if self.restart and self.current_epoch == self.route_epochs and self._initial is not None:
+            self.restart_training()
+
+    def restart_training(self) -> None:
+        """The fit's initial parameters again (the kept routes stay: they are buffers), and a new
+        optimizer and schedule, before the first epoch through the kept routes."""
+        with torch.no_grad():
+            for name, parameter in self.named_parameters():
+                parameter.copy_(self._initial[name])
+        self._initial = None
+        self.trainer.strategy.setup_optimizers(self.trainer)
+        log.info("restarted at epoch %d: initial parameters, a new optimizer and schedule, the kept routes %s",
+                 self.current_epoch, self.choices()["routes"])
 
     def training_step(self, batch: Batch, batch_idx: int) -> Tensor | None:
         if not self.choosing_routes:
@@ -224,7 +254,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_save_checkpoint(checkpoint)
         checkpoint["inner_held_out"] = {**self.draws.state_dict(), "held_out": sorted(self.held_out),
-                                        "route_scores": self.route_scores}
+                                        "route_scores": self.route_scores, "initial": self._initial}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
@@ -232,6 +262,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
             self.draws.load_state_dict(checkpoint["inner_held_out"])
             self.held_out = {tuple(s) for s in checkpoint["inner_held_out"]["held_out"]}
             self.route_scores = checkpoint["inner_held_out"]["route_scores"]
+            self._initial = checkpoint["inner_held_out"].get("initial")
 
 
 def _episodes(batch: Batch, index: Tensor) -> Batch:
