@@ -157,13 +157,14 @@ def test_width_cost_charges_each_gate_by_its_modality_s_width() -> None:
 @pytest.mark.long
 @pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n.startswith("arch=") and n != "arch=lstm"])
 def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp_path: Path, data_dir: Path) -> None:
-    cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], "trainer.max_epochs=2")
+    epochs = 3 if name == "arch=slots_inner_two_folds_attention" else 2  # two rounds of route epochs, then training
+    cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], f"trainer.max_epochs={epochs}")
     metrics = run(cfg)
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["metrics"] == metrics
     assert {"train_final", "val_final", "test_generalization_v1"} <= set(metrics)
     assert 0 <= metrics["test_generalization_v1"]["free_running"]["sentence_acc"] <= 1
-    assert results["epochs_trained"] == 2
+    assert results["epochs_trained"] == epochs
 
 
 def test_the_comparison_runs_every_architecture_into_its_own_committed_place() -> None:

@@ -22,7 +22,7 @@ from mmlang.data.datamodule import EpisodeDataset, collate_trimmed
 from mmlang.keys import INTERACTION, JOINTS, LENGTH, MASK, WORD
 from mmlang.language import NA, SLOTS, WORD_ID
 from mmlang.models import InnerHeldOutRouting
-from mmlang.models.inner_held_out import hold_out_sentences, sentences_of
+from mmlang.models.inner_held_out import hold_out_sentences, partition_sentences, sentences_of
 from test_architectures import build, fabricated_batch
 
 ARCH = "arch=slots_inner_held_out_attention"
@@ -63,8 +63,8 @@ def test_the_cores_learn_from_the_other_sentences_and_the_held_out_ones_score_th
     model = build(ARCH).train()
     assert isinstance(model, InnerHeldOutRouting) and model.gates is None and model.penalty() is None
     batch, first, second = two_sentence_batch(model)
-    model.route_epochs = 1  # epoch 0 is the last route epoch: held-out episodes are scored
-    model.held_out = {"none": set(), "one": {first}, "all": {first, second}}[held_out]
+    model.route_epochs = model.round_epochs = 1  # epoch 0 is the last route epoch: held-out episodes are scored
+    model.held_out_sets = [{"none": set(), "one": {first}, "all": {first, second}}[held_out]]
     loss = model.training_step(batch, 0)
     assert (loss is None) == (held_out == "all")  # nothing left to learn from
     if loss is not None:
@@ -207,3 +207,68 @@ def test_a_restart_needs_an_epoch_after_the_route_epochs(tmp_path: Path) -> None
     model = build(RESTART, "model.scheduler=null", "model.route_fraction=0.9").train()
     with pytest.raises(ValueError, match="no epoch for the restarted training"):
         fit_synthetic(model, tmp_path, 1)
+
+
+FOLDS = "arch=slots_inner_two_folds_attention"
+
+
+def test_two_folds_deal_every_sentence_into_halves_whose_words_the_other_half_says() -> None:
+    parts = partition_sentences(TRAINED, 2, torch.Generator().manual_seed(0))
+    assert [len(p) for p in parts] == [6, 6] and parts[0] | parts[1] == set(TRAINED) and not parts[0] & parts[1]
+    for part, other in (parts, parts[::-1]):
+        for sentence in part:
+            for k, word in enumerate(sentence):
+                assert any(s[k] == word for s in other), (sentence, SLOTS[k])
+    assert parts == partition_sentences(TRAINED, 2, torch.Generator().manual_seed(0))
+    # a sentence with a word no other says stays out of every part (it is always trained on)
+    lonely = (WORD_ID["pushed left"], WORD_ID["green"], WORD_ID["banana"])  # no other sentence says green
+    parts = partition_sentences([*TRAINED, lonely], 2, torch.Generator().manual_seed(0))
+    assert parts and lonely not in parts[0] | parts[1] and parts[0] | parts[1] == set(TRAINED)
+    assert partition_sentences(TRAINED[:3], 2, torch.Generator().manual_seed(0)) == []  # no deal can work
+    with pytest.raises(InstantiationException, match="needs restart=true"):
+        build(FOLDS, "model.restart=false")
+
+
+class RecordRounds(L.Callback):
+    """At the first step of each round after the first and of the final training: whether the
+    parameters are the fit's initial ones, the optimizer a new one, and which sentences are held out."""
+
+    def __init__(self) -> None:
+        self.initial: dict[str, torch.Tensor] = {}
+        self.optimizer: object = None
+        self.starts: dict[int, tuple[bool, bool, frozenset]] = {}
+
+    def on_fit_start(self, trainer: L.Trainer, model: InnerHeldOutRouting) -> None:
+        self.initial = {n: p.detach().clone() for n, p in model.named_parameters()}
+
+    def on_train_batch_start(self, trainer: L.Trainer, model: InnerHeldOutRouting, batch: object, batch_idx: int) -> None:
+        if batch_idx == 0:
+            if trainer.current_epoch % model.round_epochs == 0 and 0 < trainer.current_epoch <= model.route_epochs:
+                same = all(torch.equal(p, self.initial[n]) for n, p in model.named_parameters())
+                self.starts[trainer.current_epoch] = (same, trainer.optimizers[0] is not self.optimizer,
+                                                      frozenset(model.held_out))
+            self.optimizer = trainer.optimizers[0]
+
+
+@pytest.mark.long
+def test_two_folds_score_every_sentence_in_rounds_from_the_initial_parameters_and_resume_exactly(
+        tmp_path: Path) -> None:
+    L.seed_everything(0)
+    model = build(FOLDS, "model.scheduler=null", "model.route_fraction=0.5").train()
+    record = RecordRounds()
+    every_epoch = ModelCheckpoint(dirpath=tmp_path / "whole", filename="{epoch}", save_top_k=-1)
+    fit_synthetic(model, tmp_path, 8, record, every_epoch, RandomStateResume())
+    assert (model.round_epochs, model.route_epochs) == (2, 4)
+    first, second = model.held_out_sets
+    assert record.starts[2] == (True, True, frozenset(second)) and record.starts[4][:2] == (True, True)
+    assert sorted(model.choices()["held_out"]) == sorted(model.choices()["held_out_folds"][0]
+                                                         + model.choices()["held_out_folds"][1])
+    assert len(model.choices()["held_out"]) == len(TRAINED)  # every training sentence scored once
+    kept = {slot: model.route_names()[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
+    assert "vision" not in kept["action"].split("+"), kept
+    L.seed_everything(1)
+    resumed = build(FOLDS, "model.scheduler=null", "model.route_fraction=0.5").train()
+    fit_synthetic(resumed, tmp_path, 8, RandomStateResume(), ckpt_path=tmp_path / "whole" / "epoch=1.ckpt")
+    assert resumed.choices() == model.choices()  # the first round's scores travelled with the checkpoint
+    for (name, a), b in zip(model.state_dict().items(), resumed.state_dict().values()):
+        assert torch.equal(a, b), name

@@ -16,6 +16,10 @@ their words still heard in the others), and
 - at that epoch's end each slot keeps the route under which its word is most likely on the
   held-out sentences (the widest where two are equal), and reads it from then on while the cores
   learn on every training sentence. Until then every slot reads everything.
+- with ``folds`` > 1, the route epochs are that many rounds, each from the fit's initial
+  parameters and a new optimizer, each holding out one part of a partition of the training
+  set's sentences (each part's words heard in the others): every training sentence is scored
+  once, and the choice reads the scores of all rounds;
 - with ``restart``, the network then starts its training again: its parameters back to their
   values at the fit's start, a new optimizer and learning-rate schedule, and the remaining epochs
   on every sentence through the kept routes. The routes are found by a first training, the
@@ -59,6 +63,27 @@ def sentences_of(words: Tensor, mask: Tensor) -> Tensor:
     return torch.stack([torch.where((slot_of == k) & mask, words, -1).amax(dim=1) for k in range(len(SLOTS))], dim=1)
 
 
+def _heard(sentence: tuple[int, ...], others: Sequence[tuple[int, ...]]) -> bool:
+    """Whether each word of ``sentence`` is, in its slot, in one of ``others``."""
+    return all(word < 0 or any(s[k] == word for s in others) for k, word in enumerate(sentence))
+
+
+def partition_sentences(sentences: Sequence[tuple[int, ...]], folds: int, generator: torch.Generator,
+                        tries: int = 100) -> list[set[tuple[int, ...]]]:
+    """The distinct ``sentences`` dealt in a random order into ``folds`` parts of (nearly) equal
+    size, such that every word of a part is heard outside it; a sentence with a word no other
+    sentence says is dealt to none (it is never held out). Redealt up to ``tries`` times, ``[]``
+    where no deal succeeds."""
+    distinct = sorted(set(sentences))
+    dealt = [s for s in distinct if _heard(s, [o for o in distinct if o != s])]
+    for _ in range(tries):
+        order = torch.randperm(len(dealt), generator=generator).tolist()
+        parts = [{dealt[i] for i in order[k::folds]} for k in range(folds)]
+        if all(parts) and all(_heard(s, [o for o in distinct if o not in part]) for part in parts for s in part):
+            return parts
+    return []
+
+
 def hold_out_sentences(sentences: Sequence[tuple[int, ...]], fraction: float, generator: torch.Generator
                        ) -> set[tuple[int, ...]]:
     """About ``fraction`` of the distinct ``sentences``, drawn in a random order and kept only
@@ -71,8 +96,7 @@ def hold_out_sentences(sentences: Sequence[tuple[int, ...]], fraction: float, ge
         if len(held) == wanted:
             break
         candidate = distinct[index]
-        kept = [s for s in distinct if s not in held and s != candidate]
-        if all(word < 0 or any(s[k] == word for s in kept) for k, word in enumerate(candidate)):
+        if _heard(candidate, [s for s in distinct if s not in held and s != candidate]):
             held.add(candidate)
     return held
 
@@ -83,7 +107,11 @@ class InnerHeldOutRouting(SlotModularNetwork):
     Args:
         route_fraction: the share of ``trainer.max_epochs`` (rounded up) before the routes are
             chosen; after it, each slot reads its kept route.
-        held_out_fraction: the share of the training set's distinct sentences held out until then.
+        held_out_fraction: the share of the training set's distinct sentences held out until then
+            (with ``folds`` = 1).
+        folds: 1, or the number of rounds of route epochs, each holding out one part of a
+            partition of the sentences (then ``held_out_fraction`` is 1 / folds, and ``restart``
+            is required: every round and the final training start from the initial parameters).
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).
         restart: after the choice, train again from the fit's initial parameters (above).
@@ -91,11 +119,14 @@ class InnerHeldOutRouting(SlotModularNetwork):
     """
 
     def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, restart: bool = False,
-                 **slots: Any) -> None:
+                 folds: int = 1, **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
                              "strictly between 0 and 1 (some epochs and sentences for each side)")
+        if folds < 1 or (folds > 1 and not restart):
+            raise ValueError(f"folds={folds}, restart={restart}: folds is 1, or a number of rounds that each start from "
+                             "the initial parameters, which needs restart=true so that the final training does too")
         if self.gates is not None:
             raise ValueError("InnerHeldOutRouting chooses its routes on held-out sentences: give it gates=null "
                              "(no hard-concrete gates to learn)")
@@ -103,7 +134,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if empty:
             raise ValueError(f"prior gives {empty} no modality: InnerHeldOutRouting's routes read at least one of "
                              f"{self.gated}")
-        self.route_fraction, self.held_out_fraction, self.restart = route_fraction, held_out_fraction, restart
+        self.route_fraction, self.held_out_fraction, self.restart, self.folds = (route_fraction, held_out_fraction,
+                                                                                restart, folds)
         #: With ``restart``: the parameters at the fit's start, kept (and checkpointed) until the restart.
         self._initial: dict[str, Tensor] | None = None
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
@@ -112,8 +144,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
         #: Each slot's route (an index into ``routes``; 0, every modality, until chosen). Saved in checkpoints.
         self.register_buffer("kept", torch.zeros(len(SLOTS), dtype=torch.long))
         self.register_buffer("slot_of_word", torch.tensor(SLOT_OF_WORD), persistent=False)
-        self.held_out: set[tuple[int, ...]] = set()
-        self.route_epochs = 0
+        #: The held-out sentences of each round (one set with ``folds`` = 1). Saved in checkpoints.
+        self.held_out_sets: list[set[tuple[int, ...]]] = []
+        self.route_epochs = self.round_epochs = 0
         self.draws = SeededDraws(seed)
         self._episode_gates: Tensor | None = None  # [B, slots, gated] while the cores learn
         #: Summed log-likelihood of each slot's words under each route ``[slots, routes]``, and their frames.
@@ -134,6 +167,13 @@ class InnerHeldOutRouting(SlotModularNetwork):
     @property
     def choosing_routes(self) -> bool:
         return self.current_epoch < self.route_epochs
+
+    @property
+    def held_out(self) -> set[tuple[int, ...]]:
+        """The sentences the current round holds out (its last round's after the route epochs)."""
+        if not self.held_out_sets:
+            return set()
+        return self.held_out_sets[min(self.current_epoch // max(self.round_epochs, 1), len(self.held_out_sets) - 1)]
 
     def route_name(self, gates: Sequence[float]) -> str:
         """``vision+joints``, ``joints``, ...: the gated encoders a gate row opens."""
@@ -182,9 +222,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
     def choices(self) -> dict[str, Any]:
         """Each slot's route, the held-out sentences, and each route's held-out log-likelihood per
         word frame (the choice's evidence, from the fit that chose it)."""
+        def said(sentences: set[tuple[int, ...]]) -> list[str]:
+            return [" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(sentences)]
+
+        folds = {"held_out_folds": [said(part) for part in self.held_out_sets]} if self.folds > 1 else {}
         return {"routes": {slot: self.route_name(gates) for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
-                "held_out": [" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(self.held_out)],
-                "route_scores": self.route_scores}
+                "held_out": said(set().union(*self.held_out_sets)), **folds, "route_scores": self.route_scores}
 
     # ----------------------------------------------------------------- training
 
@@ -198,17 +241,22 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if max_epochs is None or max_epochs < 1:
             raise ValueError(f"trainer.max_epochs={max_epochs}: InnerHeldOutRouting chooses routes in the first "
                              f"route_fraction={self.route_fraction} of the epochs, so it needs a number of epochs")
-        self.route_epochs = math.ceil(self.route_fraction * max_epochs)
-        if not self.held_out:  # a resumed run has it from its checkpoint
+        self.round_epochs = math.ceil(self.route_fraction * max_epochs / self.folds)
+        self.route_epochs = self.round_epochs * self.folds
+        if not self.held_out_sets:  # a resumed run has them from its checkpoint
             train = datamodule.dataset("train").td
             sentences = [tuple(s) for s in sentences_of(train[WORD], train[MASK]).tolist()]
-            self.held_out = hold_out_sentences(sentences, self.held_out_fraction, self.draws.generator)
-            if not self.held_out:
-                raise ValueError(f"no sentence of the {len(set(sentences))} in the training set can be held out with "
-                                 "each of its words still heard in the others: InnerHeldOutRouting needs more "
+            held = hold_out_sentences(sentences, self.held_out_fraction, self.draws.generator)
+            self.held_out_sets = ([held] if held else []) if self.folds == 1 else partition_sentences(
+                sentences, self.folds, self.draws.generator)
+            if not self.held_out_sets:
+                raise ValueError(f"the {len(set(sentences))} sentences of the training set cannot be held out "
+                                 f"({'held_out_fraction=' + str(self.held_out_fraction) if self.folds == 1 else f'folds={self.folds}'}) "
+                                 "with each of their words still heard in the others: InnerHeldOutRouting needs more "
                                  "combinations")
-        log.info("routes chosen after epochs 0-%d on %d held-out training sentences: %s", self.route_epochs - 1,
-                 len(self.held_out), "; ".join(self.choices()["held_out"]))
+        log.info("routes chosen after epochs 0-%d (%d round(s) of %d) on %d held-out training sentences: %s",
+                 self.route_epochs - 1, self.folds, self.round_epochs, sum(map(len, self.held_out_sets)),
+                 "; ".join(self.choices()["held_out"]))
         if self.restart and self.route_epochs >= max_epochs:
             raise ValueError(f"trainer.max_epochs={max_epochs} with route_fraction={self.route_fraction} leaves no "
                              "epoch for the restarted training: raise max_epochs or lower route_fraction")
@@ -216,26 +264,30 @@ class InnerHeldOutRouting(SlotModularNetwork):
             self._initial = {name: p.detach().clone() for name, p in self.named_parameters()}
 
     def on_train_epoch_start(self) -> None:
-        if self.restart and self.current_epoch == self.route_epochs and self._initial is not None:
-            self.restart_training()
+        epoch = self.current_epoch
+        if self._initial is not None and 0 < epoch <= self.route_epochs and epoch % self.round_epochs == 0:
+            self.restart_training(last=epoch == self.route_epochs)
 
-    def restart_training(self) -> None:
+    def restart_training(self, last: bool) -> None:
         """The fit's initial parameters again (the kept routes stay: they are buffers), and a new
-        optimizer and schedule, before the first epoch through the kept routes."""
+        optimizer and schedule, before a round of route epochs or (``last``) the first epoch
+        through the kept routes."""
         with torch.no_grad():
             for name, parameter in self.named_parameters():
                 parameter.copy_(self._initial[name])
-        self._initial = None
+        if last:
+            self._initial = None
         self.trainer.strategy.setup_optimizers(self.trainer)
-        log.info("restarted at epoch %d: initial parameters, a new optimizer and schedule, the kept routes %s",
-                 self.current_epoch, self.choices()["routes"])
+        log.info("restarted at epoch %d: initial parameters, a new optimizer and schedule; %s", self.current_epoch,
+                 f"the kept routes {self.choices()['routes']}" if last else
+                 f"round {self.current_epoch // self.round_epochs + 1} of {self.folds}")
 
     def training_step(self, batch: Batch, batch_idx: int) -> Tensor | None:
         if not self.choosing_routes:
             return super().training_step(batch, batch_idx)
         sentences = sentences_of(batch[WORD], batch[MASK]).tolist()
         held = torch.tensor([tuple(s) in self.held_out for s in sentences], device=self.device)
-        if self.current_epoch == self.route_epochs - 1 and bool(held.any()):
+        if (self.current_epoch + 1) % self.round_epochs == 0 and bool(held.any()):  # a round's last epoch
             self.score_routes(_episodes(batch, held))
         if bool(held.all()):
             return None  # nothing to learn from here: Lightning skips the step
@@ -253,16 +305,19 @@ class InnerHeldOutRouting(SlotModularNetwork):
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_save_checkpoint(checkpoint)
-        checkpoint["inner_held_out"] = {**self.draws.state_dict(), "held_out": sorted(self.held_out),
-                                        "route_scores": self.route_scores, "initial": self._initial}
+        checkpoint["inner_held_out"] = {**self.draws.state_dict(),
+                                        "held_out_sets": [sorted(part) for part in self.held_out_sets],
+                                        "route_scores": self.route_scores, "initial": self._initial,
+                                        "scores": self._scores.clone(), "frames": self._frames.clone()}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
         if "inner_held_out" in checkpoint:
-            self.draws.load_state_dict(checkpoint["inner_held_out"])
-            self.held_out = {tuple(s) for s in checkpoint["inner_held_out"]["held_out"]}
-            self.route_scores = checkpoint["inner_held_out"]["route_scores"]
-            self._initial = checkpoint["inner_held_out"].get("initial")
+            state = checkpoint["inner_held_out"]
+            self.draws.load_state_dict(state)
+            self.held_out_sets = [{tuple(s) for s in part} for part in state["held_out_sets"]]
+            self.route_scores, self._initial = state["route_scores"], state["initial"]
+            self._scores, self._frames = state["scores"].clone(), state["frames"].clone()
 
 
 def _episodes(batch: Batch, index: Tensor) -> Batch:
