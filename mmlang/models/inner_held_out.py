@@ -110,7 +110,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         held_out_fraction: the share of the training set's distinct sentences held out until then
             (with ``folds`` = 1).
         folds: 1, or the number of rounds of route epochs, each holding out one part of a
-            partition of the sentences (then ``held_out_fraction`` is 1 / folds, and ``restart``
+            partition of the sentences (they replace the ``held_out_fraction`` draw; ``restart``
             is required: every round and the final training start from the initial parameters).
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).

@@ -116,7 +116,7 @@ class FrozenBackbone(nn.Module, ABC):
             raise ValueError(f"input_scale={input_scale} must be between 0.25 and 8")
         self.layers, self.pools, self.grid = list(layers), pools, (int(grid[0]), int(grid[1]))
         self.crop = None if crop is None else tuple(float(c) for c in crop)
-        self.input_scale, self.chunk_size, self.runtime = float(input_scale), chunk_size, runtime
+        self.input_scale, self.chunk_size = float(input_scale), chunk_size
         self.feature_size = self.layout()[-1].stop
         self.register_buffer("mean", torch.tensor(self.MEAN), persistent=False)
         self.register_buffer("std", torch.tensor(self.STD), persistent=False)
