@@ -47,6 +47,27 @@ def test_the_held_out_sentences_are_new_combinations_of_heard_words() -> None:
     assert hold_out_sentences(TRAINED[:1], 0.5, torch.Generator().manual_seed(0)) == set()
 
 
+def test_a_covering_draw_holds_out_every_kind_of_word_it_can() -> None:
+    """Three of the twelve sentences say three actions and three objects, each still heard in the
+    others; a uniform draw (seed 1's, which failed on V1-C1-O4-A4) may hold out no push at all."""
+    pushes = {WORD_ID["pushed left"], WORD_ID["pushed right"]}
+    uniform = [hold_out_sentences(TRAINED, 0.25, torch.Generator().manual_seed(seed)) for seed in range(20)]
+    assert any(not {s[0] for s in held} & pushes for held in uniform)
+    for seed in range(20):
+        held = hold_out_sentences(TRAINED, 0.25, torch.Generator().manual_seed(seed), cover_words=True)
+        assert len(held) == 3 and held <= set(TRAINED)
+        assert len({s[0] for s in held}) == 3 and len({s[2] for s in held}) == 3 and {s[0] for s in held} & pushes
+        kept = [s for s in TRAINED if s not in held]
+        assert all(any(s[k] == word for s in kept) for sentence in held for k, word in enumerate(sentence))
+    covering = [hold_out_sentences(TRAINED, 0.25, torch.Generator().manual_seed(seed), cover_words=True)
+                for seed in range(20)]
+    assert len({frozenset(h) for h in covering}) > 5  # still a draw, not one fixed set
+    model = build("arch=slots_inner_covering_attention")
+    assert isinstance(model, InnerHeldOutRouting) and model.cover_words
+    with pytest.raises(InstantiationException, match="cover_words=true with folds=2"):
+        build("arch=slots_inner_two_folds_attention", "+model.cover_words=true")
+
+
 def two_sentence_batch(model: InnerHeldOutRouting) -> tuple[dict, tuple, tuple]:
     """Four episodes: two say ``pushed left yellow banana``'s sentence, two say it of the football."""
     batch = fabricated_batch(model, batch_size=4)

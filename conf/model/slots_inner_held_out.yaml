@@ -14,4 +14,6 @@ route_fraction: 0.5        # of trainer.max_epochs (rounded up): routes are chos
 held_out_fraction: 0.25    # of the training set's distinct sentences, each word still heard in the others
 seed: null                 # null: torch.initial_seed() (set by seed_everything), as the curriculum
 # With restart (false unless set, as arch=slots_inner_held_out_restart_attention does), it trains
-# again from its initial parameters once the routes are chosen.
+# again from its initial parameters once the routes are chosen; with cover_words (false unless
+# set, as arch=slots_inner_covering_attention does), the held-out sentences say as many words of
+# each slot as they can.

@@ -16,6 +16,10 @@ their words still heard in the others), and
 - at that epoch's end each slot keeps the route under which its word is most likely on the
   held-out sentences (the widest where two are equal), and reads it from then on while the cores
   learn on every training sentence. Until then every slot reads everything.
+- with ``cover_words``, the held-out sentences say as many words of each slot as their number
+  allows (three of V1-C1-O4-A4's twelve say three actions), so every kind of word is tried on a
+  new combination: a uniform draw may hold out only pick-ups and put-downs, which vision names
+  for unseen objects too, and leave the action's routes nearly tied;
 - with ``folds`` > 1, the route epochs are that many rounds, each from the fit's initial
   parameters and a new optimizer, each holding out one part of a partition of the training
   set's sentences (each part's words heard in the others): every training sentence is scored
@@ -39,6 +43,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -84,21 +89,34 @@ def partition_sentences(sentences: Sequence[tuple[int, ...]], folds: int, genera
     return []
 
 
-def hold_out_sentences(sentences: Sequence[tuple[int, ...]], fraction: float, generator: torch.Generator
-                       ) -> set[tuple[int, ...]]:
+def hold_out_sentences(sentences: Sequence[tuple[int, ...]], fraction: float, generator: torch.Generator,
+                       cover_words: bool = False) -> set[tuple[int, ...]]:
     """About ``fraction`` of the distinct ``sentences``, drawn in a random order and kept only
     while every word of a held-out sentence is still in a sentence that is not held out (so each
-    held-out one is a new combination of heard words)."""
+    held-out one is a new combination of heard words).
+
+    With ``cover_words``, each next one is the first in that order that adds the most words (in
+    their slots) the held-out ones do not say yet: three held-out sentences of four actions say
+    three actions, where a uniform draw may say two of the same kind and leave a route untested.
+    """
     distinct = sorted(set(sentences))
     wanted = math.ceil(fraction * len(distinct))
-    held: set[tuple[int, ...]] = set()
-    for index in torch.randperm(len(distinct), generator=generator).tolist():
-        if len(held) == wanted:
+    # how many sentences not held out say each (slot, word): a sentence may go while each of its words has another
+    saying = Counter((k, w) for s in distinct for k, w in enumerate(s) if w >= 0)
+    held: list[tuple[int, ...]] = []
+    candidates = [distinct[i] for i in torch.randperm(len(distinct), generator=generator).tolist()]
+    while len(held) < wanted:
+        allowed = [c for c in candidates if all(w < 0 or saying[k, w] > 1 for k, w in enumerate(c))]
+        if not allowed:
             break
-        candidate = distinct[index]
-        if _heard(candidate, [s for s in distinct if s not in held and s != candidate]):
-            held.add(candidate)
-    return held
+        said = {(k, w) for h in held for k, w in enumerate(h)}
+        new_words = [sum(w >= 0 and (k, w) not in said for k, w in enumerate(c)) if cover_words else 0 for c in allowed]
+        chosen = allowed[new_words.index(max(new_words))]
+        held.append(chosen)
+        saying.subtract((k, w) for k, w in enumerate(chosen) if w >= 0)
+        # a uniform draw passes each sentence once, in order; a covering one may come back to any left
+        candidates = [c for c in candidates if c != chosen] if cover_words else candidates[candidates.index(chosen) + 1:]
+    return set(held)
 
 
 class InnerHeldOutRouting(SlotModularNetwork):
@@ -112,6 +130,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         folds: 1, or the number of rounds of route epochs, each holding out one part of a
             partition of the sentences (they replace the ``held_out_fraction`` draw; ``restart``
             is required: every round and the final training start from the initial parameters).
+        cover_words: draw the held-out sentences to say as many words of each slot as they can
+            (``hold_out_sentences``), not uniformly.
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).
         restart: after the choice, train again from the fit's initial parameters (above).
@@ -119,7 +139,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
     """
 
     def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, restart: bool = False,
-                 folds: int = 1, **slots: Any) -> None:
+                 folds: int = 1, cover_words: bool = False, **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
@@ -127,6 +147,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if folds < 1 or (folds > 1 and not restart):
             raise ValueError(f"folds={folds}, restart={restart}: folds is 1, or a number of rounds that each start from "
                              "the initial parameters, which needs restart=true so that the final training does too")
+        if cover_words and folds > 1:
+            raise ValueError(f"cover_words=true with folds={folds}: cover_words draws the held_out_fraction's "
+                             "sentences, folds > 1 partitions them instead; give one or the other")
         if self.gates is not None:
             raise ValueError("InnerHeldOutRouting chooses its routes on held-out sentences: give it gates=null "
                              "(no hard-concrete gates to learn)")
@@ -136,6 +159,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
                              f"{self.gated}")
         self.route_fraction, self.held_out_fraction, self.restart, self.folds = (route_fraction, held_out_fraction,
                                                                                 restart, folds)
+        self.cover_words = cover_words
         #: With ``restart``: the parameters at the fit's start, kept (and checkpointed) until the restart.
         self._initial: dict[str, Tensor] | None = None
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
@@ -246,7 +270,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if not self.held_out_sets:  # a resumed run has them from its checkpoint
             train = datamodule.dataset("train").td
             sentences = [tuple(s) for s in sentences_of(train[WORD], train[MASK]).tolist()]
-            held = hold_out_sentences(sentences, self.held_out_fraction, self.draws.generator)
+            held = hold_out_sentences(sentences, self.held_out_fraction, self.draws.generator, self.cover_words)
             self.held_out_sets = ([held] if held else []) if self.folds == 1 else partition_sentences(
                 sentences, self.folds, self.draws.generator)
             if not self.held_out_sets:
