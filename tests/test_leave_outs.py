@@ -47,6 +47,7 @@ from mmlang.records import differing_keys
 from mmlang.reporting.architecture_leave_outs import build_architectures_across_leave_outs
 from mmlang.reporting.findings import AGREES
 from mmlang.reporting.leave_outs import HOLDS, STUDY_ONLY, build_leave_out_study
+from mmlang.reporting.repeats import p_text
 from mmlang.reporting.tuning import build_dev_tuning_table
 from mmlang.training import ConfigError, resolved_config, run
 
@@ -269,6 +270,30 @@ def test_the_dev_tuning_keeps_the_rate_that_generalizes_on_dev_leave_outs_and_re
                   "model.optimizer.lr=0.001", "leave_out=left_bottle_ring")
     with pytest.raises(ProtocolError, match="test leave-out 'left_bottle_ring'"):
         build_dev_tuning_table([trials])
+
+
+def test_more_seeds_of_dev_trials_are_tabulated_beside_the_trials_and_compared_paired(tmp_path: Path) -> None:
+    """Seeds 1 and 2 of V1-C1-O4-A4's dev trials for two architectures: the seed-0 trials (and
+    so the kept rate) are unchanged, each row's spread over seeds is tabulated per dev leave-out,
+    and the two rows are compared over the (leave-out, seed) runs both made, by a paired t-test."""
+    trials = tmp_path / "dev_tuning"
+    gains = {(name, seed): 0.1 + 0.05 * seed + 0.1 * i for i, name in enumerate(DEV_GRID_LEAVE_OUTS) for seed in range(3)}
+    for arch, offset in (("spatial_attention", 0.0), ("transformer", 1.0)):
+        for name in DEV_GRID_LEAVE_OUTS:
+            for experiment in DEV_TUNING_CONDITIONS:
+                for seed in range(3) if experiment == "v1_c1_o4_a4" else (0,):
+                    accuracy = 0.3 + 0.01 * seed + offset * gains[name, seed]
+                    fabricate_run(trials / arch / name, experiment, seed, accuracy, "comparison=dev_tuning",
+                                  f"arch={arch}", f"leave_out={name}")
+    table = build_dev_tuning_table([trials])
+    assert table.values[("spatial_attention", 1e-3, "v1_c1_o4_a4", DEV_GRID_LEAVE_OUTS[0])] == pytest.approx(0.3)
+    assert table.seeded() == [("spatial_attention", 1e-3, "v1_c1_o4_a4"), ("transformer", 1e-3, "v1_c1_o4_a4")]
+    written = table.markdown()
+    assert "| spatial_attention (lr 0.001) | V1 C1 O4-X A4 | 31.0 ± 1.0 (3) | 31.0 ± 1.0 (3) | 31.0 ± 0.9 (6) |" in written
+    differences = [gains[key] for key in sorted(gains)]
+    p = stats.ttest_1samp(differences, 0).pvalue
+    assert (f"transformer (lr 0.001) − spatial_attention (lr 0.001) over the 6 (leave-out, seed) runs both made: "
+            f"Δ {100 * statistics.fmean(differences):+.1f}, {p_text(p)} (paired t-test)") in written
 
 
 def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_leave_outs(tmp_path: Path):

@@ -31,7 +31,7 @@ from mmlang.provenance import Commits
 from mmlang.records import BASELINE, differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.architecture_table import ARCHITECTURE_KEYS, CONDITIONS, row_of
 from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, SEED, paired_test
-from mmlang.reporting.repeats import SIGNIFICANCE, p_text
+from mmlang.reporting.repeats import SIGNIFICANCE, mean_std_text, p_text
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
 from mmlang.visualize import accuracy_heatmap
@@ -144,11 +144,11 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
                  "|" + "---|" * (len(leave_outs) + 4)]
         for row, condition in pairs:
             per = self.over_seeds(row, condition)
-            cells = [_mean_std(per[lo]) if lo in per else "–" for lo in leave_outs]
+            cells = [mean_std_text(per[lo]) if lo in per else "–" for lo in leave_outs]
             means = {lo: statistics.fmean(v) for lo, v in per.items()}
             lowest = min(means, key=means.get)
             lines.append(f"| {row} | {condition_label(condition)} | " + " | ".join(cells) + f" | "
-                         f"{_mean_std(list(means.values()))} | {100 * means[lowest]:.1f} ({lowest}) |")
+                         f"{mean_std_text(list(means.values()))} | {100 * means[lowest]:.1f} ({lowest}) |")
         lines += ["", "Cells: generalization sentence accuracy (free-running, %) at every training seed run on each "
                       "test leave-out, mean ± std (n seeds); then the mean of those means over the leave-outs ± their "
                       "std (n leave-outs), and the lowest leave-out's mean."]
@@ -196,10 +196,3 @@ def build_architectures_across_leave_outs(paths: Iterable[str | Path]) -> Archit
     if not values:
         raise ValueError(f"no seed-{SEED} run of a comparison condition on a test leave-out among the runs given")
     return ArchitecturesAcrossLeaveOuts(values, tuple(sorted(sizes)), Commits.of(tabulated), seeds)
-
-
-def _mean_std(values: list[float]) -> str:
-    """``m ± s (n)`` in %; a single value as ``v (1)``."""
-    if len(values) == 1:
-        return f"{100 * values[0]:.1f} (1)"
-    return f"{100 * statistics.fmean(values):.1f} ± {100 * statistics.stdev(values):.1f} ({len(values)})"

@@ -61,6 +61,13 @@ def p_text(p: float) -> str:
     return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
 
 
+def mean_std_text(values: Sequence[float]) -> str:
+    """Accuracies as the tables print them, in %: ``m ± s (n)``; a single value as ``v (1)``."""
+    if len(values) == 1:
+        return f"{100 * values[0]:.1f} (1)"
+    return f"{100 * statistics.fmean(values):.1f} ± {100 * statistics.stdev(values):.1f} ({len(values)})"
+
+
 def summarize(runs: list[dict[str, Any]], metric: str = "sentence_acc") -> dict[str, dict[str, Spread]]:
     """``{set: {mode: Spread}}`` of ``metric`` over the runs (sets and modes all runs have)."""
     check_repeats(runs)

@@ -24,7 +24,8 @@ from mmlang.data.leave_outs import DEV_GRID_LEAVE_OUTS, dev_generalization, leav
 from mmlang.provenance import Commits
 from mmlang.records import BASELINE, architecture_of, differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.architecture_table import DEFAULT_LR, learning_rate
-from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS
+from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, paired_test
+from mmlang.reporting.repeats import mean_std_text, p_text
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, visibility
 from mmlang.visualize import accuracy_heatmap
@@ -59,38 +60,42 @@ class DevTrial:
     leave_out: str
     generalization: float  # free-running sentence accuracy on the dev leave-out's generalization set
     episodes: int  # the size of that set
+    seed: int
 
 
 def dev_trials(runs: Iterable[str | Path], candidate_of: Callable[[dict[str, Any]], tuple[Any, ...]],
                may_differ: tuple[str, ...], what: str, where: str,
-               group_of: Callable[[dict[str, Any]], Hashable] = lambda run: None) -> list[DevTrial]:
-    """The seed-``TRIAL_SEED`` runs of the dev-tuning conditions under ``runs`` (others are passed
-    over), each read through ``dev_generalization``: a run on a test leave-out raises
-    ``ProtocolError``. Refuses a ``what`` run twice (the same candidate, condition and leave-out)
-    and runs of one group that differ in more than ``may_differ``, condition and leave-out."""
+               group_of: Callable[[dict[str, Any]], Hashable] = lambda run: None,
+               every_seed: bool = False) -> list[DevTrial]:
+    """The seed-``TRIAL_SEED`` runs (with ``every_seed``, the runs of every seed) of the
+    dev-tuning conditions under ``runs`` (others are passed over), each read through
+    ``dev_generalization``: a run on a test leave-out raises ``ProtocolError``. Refuses a ``what``
+    run twice (the same candidate, condition, leave-out and seed) and runs of one group that
+    differ in more than ``may_differ``, condition, leave-out and seed."""
     files = result_files(runs)
     seen: dict[tuple[Any, ...], Path] = {}
     first_of: dict[Hashable, tuple[Path, dict[str, Any]]] = {}
     trials = []
     for file, run in zip(files, load_runs(files)):
         condition = run["config"]["data"]["condition"]["name"]
-        if run["config"]["seed"] != TRIAL_SEED or condition not in DEV_TUNING_CONDITIONS:
+        seed = int(run["config"]["seed"])
+        if (seed != TRIAL_SEED and not every_seed) or condition not in DEV_TUNING_CONDITIONS:
             continue
         value = dev_generalization(run)  # the protocol's one door: a test leave-out's run stops here
         name = leave_out_of(run)
-        key = (*candidate_of(run), condition, name)
+        key = (*candidate_of(run), condition, name, seed)
         if key in seen:
             raise ValueError(f"{file} and {seen[key]} are both the {what} {key}: pass each run once")
         first_file, first = first_of.setdefault(group_of(run), (file, run))
         differ = differing_keys(first, run, (*may_differ, *CONDITION_KEYS, *LEAVE_OUT_KEYS))
         if differ:
             raise ValueError(f"{file} differs from {first_file} in {differ[:5]}; {what}s may differ only in "
-                             f"{', '.join(may_differ)}, condition and leave-out")
+                             f"{', '.join(may_differ)}, condition, leave-out and seed")
         seen[key] = file
         episodes = int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"])
-        trials.append(DevTrial(file, run, condition, name, value, episodes))
+        trials.append(DevTrial(file, run, condition, name, value, episodes, seed))
     if not trials:
-        raise ValueError(f"no {what} (seed {TRIAL_SEED} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs given: "
+        raise ValueError(f"no {what} ({'any seed' if every_seed else f'seed {TRIAL_SEED}'} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs given: "
                          f"pass {where}")
     return trials
 
@@ -242,18 +247,63 @@ class DevTuningTable(RateChoice):
                 f"set) on {trials} → their mean, which picks the kept learning rate (the YAML's on a tie). Dev "
                 "leave-outs only: no test leave-out is read.")
 
+    #: Generalization per (architecture, rate, condition, dev leave-out, seed), every seed run.
+    seeds: dict[tuple[str, float, str, str, int], float] = field(default_factory=dict)
+
+    def over_seeds(self, arch: str, lr: float, condition: str) -> dict[tuple[str, int], float]:
+        """``{(dev leave-out, seed): generalization}`` of one row on one condition."""
+        return {(lo, seed): v for (a, r, c, lo, seed), v in sorted(self.seeds.items()) if (a, r, c) == (arch, lr, condition)}
+
+    def seeded(self) -> list[tuple[str, float, str]]:
+        """(architecture, rate, condition) with more than one seed on some dev leave-out."""
+        rows = sorted({key[:3] for key in self.seeds}, key=lambda k: (k[2], k[0] != BASELINE, k[0], k[1]))
+        return [row for row in rows if len({seed for _, seed in self.over_seeds(*row)}) > 1]
+
+    def seeds_markdown(self) -> list[str]:
+        """Each row with several seeds: its dev trials over the seeds, and each pair of rows of a
+        condition compared over the (leave-out, seed) runs both made; empty without any."""
+        rows = self.seeded()
+        if not rows:
+            return []
+        leave_outs = [lo for lo in dict.fromkeys(trial[1] for trial in self.trials)]
+        lines = ["", "| architecture | condition | " + " | ".join(leave_outs) + " | every run |",
+                 "|" + "---|" * (len(leave_outs) + 3)]
+        for arch, lr, condition in rows:
+            runs = self.over_seeds(arch, lr, condition)
+            cells = [mean_std_text([v for (l, _), v in runs.items() if l == lo]) if any(l == lo for l, _ in runs)
+                     else "–" for lo in leave_outs]
+            lines.append(f"| {arch} (lr {lr:g}) | {condition_label(condition)} | " + " | ".join(cells)
+                         + f" | {mean_std_text(list(runs.values()))} |")
+        lines += ["", "Cells: generalization sentence accuracy (free-running, %) on each dev leave-out, mean ± std "
+                      "(n seeds), and over every run of the row. Dev leave-outs only."]
+        pairs = [(a, b) for i, a in enumerate(rows) for b in rows[i + 1:] if a[2] == b[2]]
+        compared = []
+        for a, b in pairs:
+            first, second = self.over_seeds(*a), self.over_seeds(*b)
+            shared = sorted(set(first) & set(second))
+            test = paired_test([second[k] - first[k] for k in shared])
+            if test is not None:
+                compared.append(f"- {condition_label(a[2])}: {b[0]} (lr {b[1]:g}) − {a[0]} (lr {a[1]:g}) over the "
+                                f"{len(shared)} (leave-out, seed) runs both made: Δ {100 * test[0]:+.1f}, "
+                                f"{p_text(test[1])} (paired t-test)")
+        return lines + (["", *compared] if compared else [])
+
     def markdown(self) -> str:
         provenance = self.commits.markdown()
-        return super().markdown() + (f"\n{provenance}" if provenance else "")
+        seeds = "\n".join(self.seeds_markdown())
+        return super().markdown() + (f"{seeds}\n" if seeds else "") + (f"\n{provenance}" if provenance else "")
 
 
 def build_dev_tuning_table(trials: Iterable[str | Path]) -> DevTuningTable:
     """The dev tuning's runs under ``trials``; each is read through
     ``leave_outs.dev_generalization``, so a run on a test leave-out raises ``ProtocolError``.
-    Runs of other seeds or conditions are passed over; a trial run twice, and runs of one
-    architecture that differ in more than the learning rate, condition and leave-out, are refused."""
+    Seed ``TRIAL_SEED``'s runs are the trials; other seeds' are tabulated beside them (never
+    choose); runs of other conditions are passed over; a trial run twice, and runs of one
+    architecture that differ in more than the learning rate, condition, leave-out and seed, are refused."""
     runs = dev_trials(trials, lambda run: (architecture_of(run), learning_rate(run)), (TRIAL_KEY,), "trial",
-                      "experiments/architectures/dev_tuning/small", group_of=architecture_of)
-    generalization = {(architecture_of(t.run), learning_rate(t.run), t.condition, t.leave_out): t.generalization
-                      for t in runs}
-    return DevTuningTable(generalization, tuple(sorted({t.episodes for t in runs})), Commits.of([t.run for t in runs]))
+                      "experiments/architectures/dev_tuning/small", group_of=architecture_of, every_seed=True)
+    seeds = {(architecture_of(t.run), learning_rate(t.run), t.condition, t.leave_out, t.seed): t.generalization
+             for t in runs}
+    generalization = {key[:4]: v for key, v in seeds.items() if key[4] == TRIAL_SEED}
+    return DevTuningTable(generalization, tuple(sorted({t.episodes for t in runs})), Commits.of([t.run for t in runs]),
+                          seeds)
