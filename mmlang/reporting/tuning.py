@@ -95,8 +95,8 @@ def dev_trials(runs: Iterable[str | Path], candidate_of: Callable[[dict[str, Any
         episodes = int(run["metrics"][GENERALIZATION.format(v=visibility(condition))][MODE]["n_sentences"])
         trials.append(DevTrial(file, run, condition, name, value, episodes, seed))
     if not trials:
-        raise ValueError(f"no {what} ({'any seed' if every_seed else f'seed {TRIAL_SEED}'} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs given: "
-                         f"pass {where}")
+        seeds = "any seed" if every_seed else f"seed {TRIAL_SEED}"
+        raise ValueError(f"no {what} ({seeds} of {', '.join(DEV_TUNING_CONDITIONS)}) among the runs given: pass {where}")
     return trials
 
 
@@ -252,10 +252,11 @@ class DevTuningTable(RateChoice):
 
     def over_seeds(self, arch: str, lr: float, condition: str) -> dict[tuple[str, int], float]:
         """``{(dev leave-out, seed): generalization}`` of one row on one condition."""
-        return {(lo, seed): v for (a, r, c, lo, seed), v in sorted(self.seeds.items()) if (a, r, c) == (arch, lr, condition)}
+        return {(lo, seed): v for (a, r, c, lo, seed), v in sorted(self.seeds.items())
+                if (a, r, c) == (arch, lr, condition)}
 
     def seeded(self) -> list[tuple[str, float, str]]:
-        """(architecture, rate, condition) with more than one seed on some dev leave-out."""
+        """(architecture, rate, condition) with runs of more than one seed."""
         rows = sorted({key[:3] for key in self.seeds}, key=lambda k: (k[2], k[0] != BASELINE, k[0], k[1]))
         return [row for row in rows if len({seed for _, seed in self.over_seeds(*row)}) > 1]
 
@@ -265,13 +266,15 @@ class DevTuningTable(RateChoice):
         rows = self.seeded()
         if not rows:
             return []
-        leave_outs = [lo for lo in dict.fromkeys(trial[1] for trial in self.trials)]
+        leave_outs = list(dict.fromkeys(trial[1] for trial in self.trials))
         lines = ["", "| architecture | condition | " + " | ".join(leave_outs) + " | every run |",
                  "|" + "---|" * (len(leave_outs) + 3)]
         for arch, lr, condition in rows:
             runs = self.over_seeds(arch, lr, condition)
-            cells = [mean_std_text([v for (l, _), v in runs.items() if l == lo]) if any(l == lo for l, _ in runs)
-                     else "–" for lo in leave_outs]
+            per: dict[str, list[float]] = {}
+            for (lo, _), v in runs.items():
+                per.setdefault(lo, []).append(v)
+            cells = [mean_std_text(per[lo]) if lo in per else "–" for lo in leave_outs]
             lines.append(f"| {arch} (lr {lr:g}) | {condition_label(condition)} | " + " | ".join(cells)
                          + f" | {mean_std_text(list(runs.values()))} |")
         lines += ["", "Cells: generalization sentence accuracy (free-running, %) on each dev leave-out, mean ± std "
