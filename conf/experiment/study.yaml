@@ -3,8 +3,8 @@
 # (features cached once per split), 5000/2500 train/val and 2000 per test set. Any condition:
 # data=<condition>, e.g.
 #   python train.py experiment=study data=v2_c6_o9_notx_a4 seed=1
-# Needs a GPU for days-not-weeks, about 60 GB of disk per condition, and the VGG-16 weights
-# (model.encoders.vision.weights_path=... where they cannot be downloaded).
+# Needs a GPU for days-not-weeks, about 80 GB of disk per condition (docs/performance.md), and the VGG-16 weights
+# (model.encoders.vision.backbone.weights_path=... where they cannot be downloaded).
 defaults:
   - override /arch: lstm
   - override /scale: study

@@ -16,7 +16,7 @@ grid:
   run: ${experiment_name}/seed_${seed}
   # Where finished runs' results.json are copied (commit them: a fresh clone resumes too).
   results_dir: ${paths.root_dir}/experiments/results/${grid.scale}
-  # true: only generate the datasets and feature caches (cluster phase 1, experiments/README.md).
+  # true: only generate the datasets and feature caches (cluster phase 1, docs/grid.md, "Running it on a SLURM cluster").
   prepare_only: false
 
 hydra:

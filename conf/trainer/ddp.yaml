@@ -1,10 +1,10 @@
 # Lightning DDP: one process per GPU, gradients averaged (trainer=ddp trainer.devices=<GPUs>).
 # Under SLURM (hydra/launcher=slurm) srun starts one task per GPU, multiruns included. Without
 # it Lightning starts the other processes by rerunning the command line: single runs only, not
-# python train.py -m (experiments/README.md). Every process prepares the data and trains on
+# python train.py -m (docs/grid.md, "Running it on a SLURM cluster"). Every process prepares the data and trains on
 # its share of every epoch, so:
 # - under SLURM, where all tasks start at once, generate datasets and feature caches first
-#   (experiments/README.md, phase 1); locally the first process has prepared them before it
+#   (docs/grid.md, "Running it on a SLURM cluster", phase 1); locally the first process has prepared them before it
 #   starts the others;
 # - data.batch_size is per GPU: the effective batch is devices x num_nodes x data.batch_size;
 # - the DataModule shards the data itself (mmlang.data.datamodule): every val and test episode

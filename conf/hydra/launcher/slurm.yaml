@@ -1,7 +1,7 @@
 # One SLURM job per run, through hydra-submitit-launcher (pip install hydra-submitit-launcher):
 #   python train.py -m grid=study hydra/launcher=slurm hydra.launcher.partition=<your GPU partition>
 # A sweep is submitted as one job array; Hydra waits for it to finish. Datasets first, in jobs
-# of their own (experiments/README.md): jobs of one condition would otherwise generate the
+# of their own (docs/grid.md, "Running it on a SLURM cluster"): jobs of one condition would otherwise generate the
 # same data at once. With trainer=ddp a job gets trainer.devices GPUs and one task per GPU.
 defaults:
   - submitit_slurm
