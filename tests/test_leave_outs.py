@@ -292,8 +292,8 @@ def test_more_seeds_of_dev_trials_are_tabulated_beside_the_trials_and_compared_p
     assert "| spatial_attention (lr 0.001) | V1 C1 O4-X A4 | 31.0 ± 1.0 (3) | 31.0 ± 1.0 (3) | 31.0 ± 0.9 (6) |" in written
     differences = [gains[key] for key in sorted(gains)]
     p = stats.ttest_1samp(differences, 0).pvalue
-    assert (f"transformer (lr 0.001) − spatial_attention (lr 0.001) over the 6 (leave-out, seed) runs both made: "
-            f"Δ {100 * statistics.fmean(differences):+.1f}, {p_text(p)} (paired t-test)") in written
+    assert (f"| V1 C1 O4-X A4 | transformer (lr 0.001) − spatial_attention (lr 0.001) | 6 | "
+            f"{100 * statistics.fmean(differences):+.1f} | {p_text(p)} |") in written
 
 
 def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_leave_outs(tmp_path: Path):
@@ -321,7 +321,8 @@ def test_the_leave_out_sweeps_run_the_grid_and_the_comparison_on_the_protocol_s_
 def test_the_comparison_across_test_leave_outs_ranks_the_architectures_on_each(tmp_path: Path):
     """Spatial attention beats the LSTM on V1-C1-O4-A4 on every test leave-out but one: its mean,
     the paired test against the LSTM over the leave-outs, the ranking and Kendall's W. A dev
-    leave-out's run is passed over (the tuning's), as is a seed other than 0."""
+    leave-out's run is passed over (the tuning's), as is a seed other than 0; with more seeds,
+    the seeds' table, and the two rows compared over the (leave-out, seed) runs both made."""
     lstm = {"study": 0.10, "left_banana_bottle": 0.20, "left_football_ring": 0.15, "left_bottle_ring": 0.30}
     attention = {"study": 0.50, "left_banana_bottle": 0.10, "left_football_ring": 0.60, "left_bottle_ring": 0.70}
     for name, accuracy in lstm.items():
@@ -352,3 +353,15 @@ def test_the_comparison_across_test_leave_outs_ranks_the_architectures_on_each(t
     assert "| V1 C1 O4-X A4 | spatial_attention 47.5, lstm 18.8 (4 leave-outs) |" in text  # seed 0 alone
     assert ("| spatial_attention | V1 C1 O4-X A4 | 50.0 ± 10.0 (3) | 10.0 (1) | 70.0 ± 10.0 (3) | 60.0 (1) | "
             "47.5 ± 26.3 (4) | 10.0 (left_banana_bottle) |") in text
+    lstm_seeds = {("study", 1): 0.9, ("study", 2): 0.2, ("left_bottle_ring", 1): 0.35, ("left_bottle_ring", 2): 0.25}
+    for (name, seed), accuracy in lstm_seeds.items():  # the LSTM seeded too: the two rows compared, paired
+        if (name, seed) != ("study", 1):  # made above
+            fabricate_run(tmp_path / "lstm" / name, "v1_c1_o4_a4", seed, accuracy, f"leave_out={name}")
+    lstm_runs = {**{(n, 0): v for n, v in lstm.items()}, **lstm_seeds}
+    attention_runs = {**{(n, 0): v for n, v in attention.items()},
+                      **{(n, seed): attention[n] + shift for seed, shift in ((1, 0.1), (2, -0.1))
+                         for n in ("study", "left_bottle_ring")}}
+    differences = [attention_runs[k] - lstm_runs[k] for k in sorted(lstm_runs)]
+    text = build_architectures_across_leave_outs([tmp_path]).markdown()
+    assert (f"| V1 C1 O4-X A4 | spatial_attention − lstm | 8 | {100 * statistics.fmean(differences):+.1f} | "
+            f"{p_text(stats.ttest_1samp(differences, 0).pvalue)} |") in text

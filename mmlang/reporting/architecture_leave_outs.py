@@ -30,7 +30,7 @@ from mmlang.data.leave_outs import STUDY, TEST, leave_out_of, role
 from mmlang.provenance import Commits
 from mmlang.records import BASELINE, differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.architecture_table import ARCHITECTURE_KEYS, CONDITIONS, row_of
-from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, SEED, paired_test
+from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, SEED, paired_comparisons, paired_test
 from mmlang.reporting.repeats import SIGNIFICANCE, mean_std_text, p_text
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import GENERALIZATION, MODE, visibility
@@ -152,7 +152,10 @@ class ArchitecturesAcrossLeaveOuts(TableAndFigure):
         lines += ["", "Cells: generalization sentence accuracy (free-running, %) at every training seed run on each "
                       "test leave-out, mean ± std (n seeds); then the mean of those means over the leave-outs ± their "
                       "std (n leave-outs), and the lowest leave-out's mean."]
-        return lines
+        compared = paired_comparisons([(row, condition_label(condition),
+                                        {(lo, seed): v for (r, c, lo, seed), v in self.seeds.items()
+                                         if (r, c) == (row, condition)}) for row, condition in pairs])
+        return lines + (["", *compared] if compared else [])
 
     def plot(self, path: str | Path) -> Path:
         values, texts = [], []

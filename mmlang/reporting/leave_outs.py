@@ -58,6 +58,25 @@ def paired_test(differences: list[float]) -> tuple[float, float] | None:
     return mean, float(stats.ttest_1samp(differences, 0.0).pvalue)
 
 
+def paired_comparisons(rows: list[tuple[str, str, dict[Any, float]]]) -> list[str]:
+    """A table with a line per pair of ``rows`` (label, condition label, ``{(leave-out, seed):
+    value}``) of one condition: the later row minus the earlier over the (leave-out, seed) runs
+    both made, with the paired t-test; pairs with fewer than two shared runs are left out, and
+    without any pair the table is empty."""
+    lines = []
+    for i, (first, condition, a) in enumerate(rows):
+        for second, other, b in rows[i + 1:]:
+            shared = sorted(set(a) & set(b))
+            test = paired_test([b[k] - a[k] for k in shared]) if other == condition else None
+            if test is not None:
+                lines.append(f"| {condition} | {second} − {first} | {len(shared)} | {100 * test[0]:+.1f} | "
+                             f"{p_text(test[1])} |")
+    if not lines:
+        return []
+    return ["| condition | rows compared (later − earlier) | (leave-out, seed) runs both made | Δ | paired t-test |",
+            "|---|---|---|---|---|", *lines]
+
+
 @dataclass(frozen=True)
 class PairAcrossLeaveOuts:
     title: str

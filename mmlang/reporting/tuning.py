@@ -24,8 +24,8 @@ from mmlang.data.leave_outs import DEV_GRID_LEAVE_OUTS, dev_generalization, leav
 from mmlang.provenance import Commits
 from mmlang.records import BASELINE, architecture_of, differing_keys, load_runs, result_files, uses_joints
 from mmlang.reporting.architecture_table import DEFAULT_LR, learning_rate
-from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, paired_test
-from mmlang.reporting.repeats import mean_std_text, p_text
+from mmlang.reporting.leave_outs import LEAVE_OUT_KEYS, paired_comparisons
+from mmlang.reporting.repeats import mean_std_text
 from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, MODE, visibility
 from mmlang.visualize import accuracy_heatmap
@@ -279,16 +279,8 @@ class DevTuningTable(RateChoice):
                          + f" | {mean_std_text(list(runs.values()))} |")
         lines += ["", "Cells: generalization sentence accuracy (free-running, %) on each dev leave-out, mean ± std "
                       "(n seeds), and over every run of the row. Dev leave-outs only."]
-        pairs = [(a, b) for i, a in enumerate(rows) for b in rows[i + 1:] if a[2] == b[2]]
-        compared = []
-        for a, b in pairs:
-            first, second = self.over_seeds(*a), self.over_seeds(*b)
-            shared = sorted(set(first) & set(second))
-            test = paired_test([second[k] - first[k] for k in shared])
-            if test is not None:
-                compared.append(f"- {condition_label(a[2])}: {b[0]} (lr {b[1]:g}) − {a[0]} (lr {a[1]:g}) over the "
-                                f"{len(shared)} (leave-out, seed) runs both made: Δ {100 * test[0]:+.1f}, "
-                                f"{p_text(test[1])} (paired t-test)")
+        compared = paired_comparisons([(f"{arch} (lr {lr:g})", condition_label(condition),
+                                        self.over_seeds(arch, lr, condition)) for arch, lr, condition in rows])
         return lines + (["", *compared] if compared else [])
 
     def markdown(self) -> str:
