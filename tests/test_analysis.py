@@ -262,6 +262,8 @@ def test_the_summary_ranks_runs_by_what_their_state_holds() -> None:
     assert "| a V1 C1 O4-X A4 s0 (large) |" in both.markdown() and "s0 (large_pooled) |" in both.markdown()
     twins = AnalysisSummary([run("a", 0), dataclasses.replace(run("a", 0), joints=False)]).markdown()
     assert "| a V1 C1 O4-X A4 s0 |" in twins and "| a V1 C1 O4-X A4, no joints s0 |" in twins  # a no-joints twin is told apart
+    apart = dataclasses.replace(run("a", 1), said={**run("a", 1).said, "colour": 0.35})  # said 15 points off
+    assert ("less than 10 points apart: 5 of 6." in AnalysisSummary([run("a", 0), apart]).markdown())
 
 
 def test_no_two_finished_runs_share_an_analysis_folder() -> None:

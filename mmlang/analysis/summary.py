@@ -37,6 +37,8 @@ from mmlang.visualize import SERIES_COLOURS, plt, save_figure
 
 #: The correlation's fourth "factor": the least decodable of the three, per run.
 WEAKEST = "weakest"
+#: How close (points) a network's own slot accuracy and its state's probe count as agreeing.
+AGREEING_POINTS = 10
 TABLE_FILE, SCATTER_FILE, CORRELATION_FILE = "analysis_table.md", "knows_vs_says.png", "decodable_vs_generalization.png"
 
 
@@ -145,6 +147,10 @@ class AnalysisSummary(TableAndFigure):
                 if found is not None:
                     rho, p, n = found
                     lines.append(f"- {architecture or 'all runs'}, {factor}: rho = {rho:.2f}, {p_text(p)} (n = {n})")
+        pairs = [(r.said[f], r.decodable[f]) for r in self.runs for f in SLOTS]
+        close = sum(abs(said - decodable) < AGREEING_POINTS / 100 for said, decodable in pairs)
+        lines += ["", f"(run, factor) pairs whose said and decodable lie less than {AGREEING_POINTS} points apart: "
+                      f"{close} of {len(pairs)}."]
         return "\n".join(lines) + "\n"
 
     def plot_knows_vs_says(self, path: str | Path) -> Path:

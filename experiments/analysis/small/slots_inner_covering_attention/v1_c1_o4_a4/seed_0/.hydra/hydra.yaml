@@ -1,0 +1,175 @@
+hydra:
+  run:
+    dir: ${mmlang.analysis_dir:${analysis.run},${paths.root_dir}/outputs/analyze/${now:%Y-%m-%d_%H-%M-%S}}
+  sweep:
+    dir: ${paths.root_dir}/outputs/analyze/multirun_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${mmlang.analysis_dir:${analysis.run},${hydra.job.num}}
+  launcher:
+    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+  sweeper:
+    _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
+    max_batch_size: null
+    params: null
+  help:
+    app_name: ${hydra.job.name}
+    header: '${hydra.help.app_name} is powered by Hydra.
+
+      '
+    footer: 'Powered by Hydra (https://hydra.cc)
+
+      Use --hydra-help to view Hydra specific help
+
+      '
+    template: '${hydra.help.header}
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (group=option)
+
+
+      $APP_CONFIG_GROUPS
+
+
+      == Config ==
+
+      Override anything in the config (foo.bar=value)
+
+
+      $CONFIG
+
+
+      ${hydra.help.footer}
+
+      '
+  hydra_help:
+    template: 'Hydra (${hydra.runtime.version})
+
+      See https://hydra.cc for more info.
+
+
+      == Flags ==
+
+      $FLAGS_HELP
+
+
+      == Configuration groups ==
+
+      Compose your configuration from those groups (For example, append hydra/job_logging=disabled
+      to command line)
+
+
+      $HYDRA_CONFIG_GROUPS
+
+
+      Use ''--cfg hydra'' to Show the Hydra config.
+
+      '
+    hydra_help: ???
+  hydra_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][HYDRA] %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+    root:
+      level: INFO
+      handlers:
+      - console
+    loggers:
+      logging_example:
+        level: DEBUG
+    disable_existing_loggers: false
+  job_logging:
+    version: 1
+    formatters:
+      simple:
+        format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+    handlers:
+      console:
+        class: logging.StreamHandler
+        formatter: simple
+        stream: ext://sys.stdout
+      file:
+        class: logging.FileHandler
+        formatter: simple
+        filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
+    root:
+      level: INFO
+      handlers:
+      - console
+      - file
+    disable_existing_loggers: false
+  env: {}
+  mode: RUN
+  searchpath: []
+  callbacks: {}
+  output_subdir: .hydra
+  overrides:
+    hydra:
+    - hydra.mode=RUN
+    task:
+    - analysis.run=experiments/architectures/results/small/slots_inner_covering_attention/v1_c1_o4_a4/seed_0
+    - paths.data_dir=/work/main/data
+  job:
+    name: analyze
+    chdir: false
+    override_dirname: analysis.run=experiments/architectures/results/small/slots_inner_covering_attention/v1_c1_o4_a4/seed_0,paths.data_dir=/work/main/data
+    id: ???
+    num: ???
+    config_name: analyze
+    env_set: {}
+    env_copy: []
+    config:
+      override_dirname:
+        kv_sep: '='
+        item_sep: ','
+        exclude_keys: []
+  runtime:
+    version: 1.3.8
+    version_base: '1.3'
+    cwd: /work/main
+    config_sources:
+    - path: hydra.conf
+      schema: pkg
+      provider: hydra
+    - path: /tmp/dev/conf
+      schema: file
+      provider: main
+    - path: ''
+      schema: structured
+      provider: schema
+    output_dir: /work/main/experiments/analysis/small/slots_inner_covering_attention/v1_c1_o4_a4/seed_0
+    choices:
+      experiment: null
+      comparison: null
+      grid: null
+      arch: default
+      hydra: default
+      paths: default
+      callbacks: default
+      logger: default
+      trainer: default
+      model: fusion
+      model/core: lstm
+      model/common@model: learner
+      model/encoders/vision: spatial_attention
+      scale: small
+      leave_out: study
+      data: v1_c6_o4_a4
+      data/actions@data.condition: a4
+      data/colours@data.condition: c6_o4
+      data/common@data: study
+      hydra/env: default
+      hydra/callbacks: null
+      hydra/job_logging: default
+      hydra/hydra_logging: default
+      hydra/hydra_help: default
+      hydra/help: default
+      hydra/sweeper: basic
+      hydra/launcher: basic
+      hydra/output: default
+  verbose: false

@@ -1,0 +1,2 @@
+- analysis.run=experiments/architectures/results/small/slots_inner_covering_attention/v1_c1_o4_a4/seed_0
+- paths.data_dir=/work/main/data
