@@ -65,9 +65,9 @@ def paired_comparisons(rows: list[tuple[str, str, dict[Any, float]]]) -> list[st
     without any pair the table is empty."""
     lines = []
     for i, (first, condition, a) in enumerate(rows):
-        for second, other, b in rows[i + 1:]:
+        for second, _, b in (row for row in rows[i + 1:] if row[1] == condition):
             shared = sorted(set(a) & set(b))
-            test = paired_test([b[k] - a[k] for k in shared]) if other == condition else None
+            test = paired_test([b[k] - a[k] for k in shared])
             if test is not None:
                 lines.append(f"| {condition} | {second} − {first} | {len(shared)} | {100 * test[0]:+.1f} | "
                              f"{p_text(test[1])} |")
