@@ -176,7 +176,7 @@ def test_running_out_of_space_ends_with_a_message_and_the_rerun_resumes(referenc
     assert _same(load_split(spec, fresh), load_split(spec, root))
     resumed = MeanColour(512)
     compute_features(split_path, resumed, progress=False)
-    assert resumed.calls == 1 and same_features(split_path, resumed)
+    assert resumed.calls == 3 and same_features(split_path, resumed)  # one call per episode
 
 
 def test_broken_records_are_named_with_the_fix(reference: tuple[SplitSpec, Path], tmp_path: Path) -> None:
@@ -257,7 +257,7 @@ def test_two_processes_making_one_split_and_its_cache_make_each_once(reference: 
     lines = log.read_text()
     assert child.returncode == 0, lines
     assert stdout.split() == ["0", "0"]  # the child rendered no episode and computed no feature
-    assert sorted(renders) == [0, 1, 2] and extractor.calls == 1
+    assert sorted(renders) == [0, 1, 2] and extractor.calls == 3  # one call per episode
     assert f"generating {path}" in lines and f"caching features into {cache_directory(path, extractor)}" in lines
     assert f"reused {path}, made by another process" in lines
     assert f"reused {cache_directory(path, extractor)}, made by another process" in lines

@@ -62,13 +62,17 @@ def weight_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
             "resnet18": random_state_file(directory, "resnet18")}
 
 
-@pytest.fixture(scope="module")
-def split_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A real generated split: six tiny episodes of the tabletop."""
+def six_episodes() -> SplitSpec:
+    """Six tiny episodes of the tabletop."""
     condition = Condition(name="frozen", actions=["pushed left", "picked up"], visible_objects=1,
                           colours={"banana": ["yellow"], "ring": ["red"]})
-    spec = SplitSpec(condition, TRAIN, 6, 0, world_from_config(64, 36))
-    return generate(spec, tmp_path_factory.mktemp("data"), progress=False)
+    return SplitSpec(condition, TRAIN, 6, 0, world_from_config(64, 36))
+
+
+@pytest.fixture(scope="module")
+def split_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real generated split (``six_episodes``), its features not cached while it was made."""
+    return generate(six_episodes(), tmp_path_factory.mktemp("data"), progress=False)
 
 
 @pytest.mark.long
@@ -175,7 +179,7 @@ def backbone() -> EfficientNetLite0Features:
 
 def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backbone: EfficientNetLite0Features) -> None:
     counting = CountingExtractor(backbone)
-    compute_features(split_dir, counting, frames_per_batch=1, progress=False)
+    compute_features(split_dir, counting, progress=False)
     assert counting.calls == 6  # one episode per call
     split = open_split(split_dir)
     features = load_features(split_dir, backbone)
@@ -189,16 +193,47 @@ def test_feature_cache_matches_the_backbone_and_is_reused(split_dir: Path, backb
     assert set(open_split(split_dir).keys()) == SPLIT_KEYS  # the split itself is never written
 
 
+def cached_bytes(split_path: Path, extractor: EfficientNetLite0Features) -> bytes:
+    load_features(split_path, extractor)  # finished, its checksums right
+    return next((cache_directory(split_path, extractor) / DATA_DIR).glob("features*.memmap")).read_bytes()
+
+
+@pytest.mark.long
+def test_features_cached_while_generating_are_the_second_passes_bytes(tmp_path: Path, split_dir: Path,
+                                                                       backbone: EfficientNetLite0Features) -> None:
+    """Given the extractor, generation caches each episode as its worker hands it back, and no
+    second pass is needed; cut off after two episodes' features, the rerun caches the episodes
+    it renders and the second pass only the one left. Either way the cache is byte for byte the
+    one a second pass over the finished split makes."""
+    compute_features(split_dir, backbone, progress=False)
+    second_pass = cached_bytes(split_dir, backbone)
+    alongside = CountingExtractor(backbone)
+    path = generate(six_episodes(), tmp_path / "alongside", workers=2, progress=False, extractors=[alongside])
+    assert alongside.calls == 6
+    compute_features(path, alongside, progress=False)
+    assert alongside.calls == 6  # nothing left for a second pass
+    assert cached_bytes(path, backbone) == second_pass
+
+    with pytest.raises(KeyboardInterrupt, match="generating train: 3 of 6 episodes are on disk"):
+        generate(six_episodes(), tmp_path / "cut", progress=False, extractors=[CountingExtractor(backbone, stop_after=2)])
+    resumed = CountingExtractor(backbone)
+    path = generate(six_episodes(), tmp_path / "cut", progress=False, extractors=[resumed])
+    assert resumed.calls == 3  # the three episodes rendered by the rerun
+    compute_features(path, resumed, progress=False)
+    assert resumed.calls == 4  # the one rendered before the cut, whose features were not stored
+    assert cached_bytes(path, backbone) == second_pass
+
+
 @pytest.mark.long
 def test_interrupted_cache_resumes_to_the_same_features(tmp_path: Path, split_dir: Path,
                                                         backbone: EfficientNetLite0Features) -> None:
     other = lite0(pool="max")  # its own cache folder
     with pytest.raises(KeyboardInterrupt):
-        compute_features(split_dir, CountingExtractor(other, stop_after=2), frames_per_batch=1, progress=False)
+        compute_features(split_dir, CountingExtractor(other, stop_after=2), progress=False)
     with pytest.raises(DatasetError, match="incomplete"):
         load_features(split_dir, other)
     resumed = CountingExtractor(other)
-    compute_features(split_dir, resumed, frames_per_batch=1, progress=False)
+    compute_features(split_dir, resumed, progress=False)
     assert resumed.calls == 4  # the two finished episodes were kept
     uninterrupted = other(open_split(split_dir)["pixels"][5, : int(open_split(split_dir)["length"][5])]).half()
     assert torch.allclose(load_features(split_dir, other)[5, : len(uninterrupted)].float(), uninterrupted.float(), atol=1e-2)

@@ -2,6 +2,7 @@
 
     python tools/benchmark.py generation --size 398x224 --episodes 6
     python tools/benchmark.py workers --size 128x72 --episodes 24
+    python tools/benchmark.py alongside --size 128x72 --episodes 48
     python tools/benchmark.py training --episodes 64 --epochs 10
     python tools/benchmark.py profile --size 128x72 --episodes 40
     python tools/benchmark.py kernels --size 128x72 --episodes 12 --epochs 40
@@ -15,6 +16,11 @@ workers: dataset generation with 1 and 2 worker processes (scaling ratio), recor
     against the render-only ceiling of the same scene and size, and how many of the machine's
     cores each setting keeps busy (CPU time of this process and its workers over wall time):
     a second worker can only add what one leaves idle.
+alongside: generating a split with 2 workers and the default frozen backbone's features, cached
+    in a second pass over the pixels or while the workers render (``generate(extractors=...)``),
+    alternated over two rounds in fresh folders: wall times, the speed-up, and the ratio of the
+    latter to generation alone (its ceiling: 1.0 would be features for free); and whether both
+    caches hold the same bytes.
 profile: where a recorded frame's time goes (cProfile over generating a split with one worker):
     physics substeps, IK solves, drive updates, rendering (its submission, and the wait for the
     picture that overlapping with the next frame's simulation did not hide), readback, scene
@@ -142,6 +148,41 @@ def bench_workers(size: tuple[int, int], episodes: int) -> dict:
     result["render_only_fps"] = render_only_fps(spec.world)
     result["cores"] = os.cpu_count()
     result["ratio_2_workers_to_ceiling"] = result["frames_per_s_2_worker"] / result["render_only_fps"]
+    return result
+
+
+def bench_alongside(size: tuple[int, int], episodes: int) -> dict:
+    from mmlang.data.conditions import TRAIN, Condition
+    from mmlang.data.features import cache_directory, compute_features
+    from mmlang.data.generate import generate
+    from mmlang.data.storage import DATA_DIR, SplitSpec, world_from_config
+
+    condition = Condition(name="bench", actions=["pushed left", "pushed right", "picked up", "put down"],
+                          visible_objects=1, colours={o: ["red", "blue"] for o in ("banana", "cup", "football", "ring")})
+    spec = SplitSpec(condition, TRAIN, episodes, 0, world_from_config(*size))
+    (extractor,) = default_model().cached_features().values()
+    seconds = {"generation": 0.0, "second_pass": 0.0, "alongside": 0.0}
+    caches: dict[str, bytes] = {}
+    for order in (("two_passes", "alongside"), ("alongside", "two_passes")):
+        for way in order:
+            with tempfile.TemporaryDirectory() as root:
+                start = time.perf_counter()
+                path = generate(spec, root, workers=2, progress=False,
+                                extractors=[extractor] if way == "alongside" else ())
+                generated = time.perf_counter()
+                compute_features(path, extractor, progress=False)  # nothing left to do after "alongside"
+                done = time.perf_counter()
+                if way == "alongside":
+                    seconds["alongside"] += done - start
+                else:
+                    seconds["generation"] += generated - start
+                    seconds["second_pass"] += done - generated
+                caches[way] = next((cache_directory(path, extractor) / DATA_DIR).glob("features*.memmap")).read_bytes()
+    result = {"benchmark": "alongside", "size": f"{size[0]}x{size[1]}", "episodes": episodes, "rounds": 2,
+              **{f"{k}_s": v / 2 for k, v in seconds.items()}}
+    result["speedup"] = (seconds["generation"] + seconds["second_pass"]) / seconds["alongside"]
+    result["alongside_over_generation_alone"] = seconds["alongside"] / seconds["generation"]
+    result["same_bytes"] = caches["alongside"] == caches["two_passes"]
     return result
 
 
@@ -491,7 +532,7 @@ def bench_suite(tier: str) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("benchmark", choices=("generation", "workers", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child",
+    parser.add_argument("benchmark", choices=("generation", "workers", "alongside", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child",
                                                      "suite"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
@@ -505,6 +546,8 @@ def main() -> None:
         result = bench_generation(args.size, args.episodes)
     elif args.benchmark == "workers":
         result = bench_workers(args.size, args.episodes)
+    elif args.benchmark == "alongside":
+        result = bench_alongside(args.size, args.episodes)
     elif args.benchmark == "profile":
         result = bench_profile(args.size, args.episodes)
     elif args.benchmark == "kernels-child":

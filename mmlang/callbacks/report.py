@@ -95,7 +95,8 @@ class StudyReport(L.Callback):
                 logger.log_table("examples", columns=list(examples[0]), data=[list(e.values()) for e in examples])
 
     def _context(self, trainer: L.Trainer, pl_module: L.LightningModule) -> dict[str, Any]:
-        """What the run was: config, datasets, provenance, per-phase times, size, resume, and
+        """What the run was: config, datasets, the frozen features it read (each extractor's
+        fingerprint: weights, read-out, kernels, the cache's format), provenance, per-phase times, size, resume, and
         memory: the peak it owned (``peak_memory_gib``) and the peak resident size, mapped
         dataset pages included (``peak_resident_gib``; ``mmlang.memory``); and what the model
         chose in training, where it says (``choices``: ``LanguageLearner.choices``)."""
@@ -106,6 +107,7 @@ class StudyReport(L.Callback):
         return {
             "config": self.run_config,
             "datasets": {split: str(path) for split, path in datamodule.split_paths().items()} if specs else {},
+            "features": {key: extractor.fingerprint for key, extractor in getattr(datamodule, "features", {}).items()},
             "provenance": provenance((spec.renderer for spec in specs.values()), self.code),
             "seconds": {"data": data_seconds.get("generation"), "features": data_seconds.get("features"), **self.seconds},
             "resumed_from": self.resumed_from,

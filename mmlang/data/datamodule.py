@@ -208,7 +208,8 @@ class StudyDataModule(L.LightningDataModule):
         #: The split spec behind each served name.
         self.specs = {name: spec(split, split_seed) for name, (split, split_seed) in served.items()}
         self.data: dict[str, TensorDict] = {}
-        #: Wall time of ``prepare_data``'s phases (summed over calls): generating missing splits, caching features.
+        #: Wall time of ``prepare_data``'s phases (summed over calls): generating missing splits (with
+        #: their features), caching the features of splits made before.
         self.seconds = {"generation": 0.0, "features": 0.0}
 
     def split_paths(self) -> dict[str, Path]:
@@ -228,10 +229,12 @@ class StudyDataModule(L.LightningDataModule):
         return need
 
     def prepare_data(self) -> None:
-        """Generate whatever split is missing, then cache its features (both resume), then drop
-        the pixels if ``keep_pixels`` is false and the model reads cached features only."""
+        """Generate whatever split is missing, caching its features as its episodes arrive, then
+        cache what generation did not (splits made before; both resume), then drop the pixels if
+        ``keep_pixels`` is false and the model reads cached features only."""
         start = time.perf_counter()
-        generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers)
+        generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers,
+                        extractors=list(self.features.values()))
         generated = time.perf_counter()
         for spec in self.specs.values():
             for extractor in self.features.values():

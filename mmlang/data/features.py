@@ -7,6 +7,13 @@ memory-mapped arrays, never written into the split itself. Like generation it is
 (episodes are marked done one by one) and checked (a CRC per episode; a cache made by another
 extractor, or with changed bytes, is refused, not used), and like it the cache reserves its
 disk blocks up front and is made by one process at a time (``storage.make_once``).
+
+An episode's features are computed from its own frames alone, one extractor call per episode:
+a frame's bytes then never depend on which episodes were computed beside it (a batch of one
+frame, which a chunk spanning episodes could leave, takes other kernels), so the cache that
+generation fills as episodes arrive, in any order (``cache_episode``), is byte for byte the
+one a second pass over the finished split makes (``compute_features``), and either finishes
+what the other began.
 """
 
 from __future__ import annotations
@@ -75,57 +82,76 @@ def _checksum(features: Tensor) -> int:
     return zlib.crc32(np.ascontiguousarray(features.numpy()).tobytes())
 
 
-def compute_features(split_path: Path, extractor: FeatureExtractor, frames_per_batch: int = 256,
-                     device: str | torch.device | None = None, progress: bool = True) -> Path:
+def compute_features(split_path: Path, extractor: FeatureExtractor, device: str | torch.device | None = None,
+                     progress: bool = True) -> Path:
     """Make sure ``split_path`` has the extractor's features of every valid frame (padding
-    frames stay zero); resume an interrupted cache, keep a finished one, wait for (and reuse)
-    one that another process is computing."""
+    frames stay zero); resume an interrupted cache (or finish one that generation began), keep
+    a finished one, wait for (and reuse) one that another process is computing."""
     directory = cache_directory(split_path, extractor)
     split = open_split(Path(split_path))
-    n, t = split[MASK].shape
-    need = cache_bytes(n, t, extractor.feature_size)
 
     def finished() -> bool:
         return (directory / INFO_FILE).exists() and bool(_open_cache(directory, extractor)[DONE].all())
 
     def compute() -> None:
         require_pixels(Path(split_path), f"caching the features of {extractor.fingerprint}")
-        if not (directory / INFO_FILE).exists():
-            check_space(need, directory, f"feature cache {directory.name} of {Path(split_path).name}",
-                        "free space, or cache fewer or smaller features")
-            allocate_arrays(TensorDict({FEATURES: torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
-                                        CHECKSUM: torch.zeros(n, dtype=torch.int64),
-                                        DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]), directory / DATA_DIR)
-            write_json_atomic(directory / INFO_FILE, _info(extractor), sort_keys=True)
-        _fill(split, _open_cache(directory, extractor), extractor, frames_per_batch, device, progress,
+        _fill(split, open_cache(split_path, extractor), extractor, device, progress,
               f"features {Path(split_path).name}", directory)
 
-    with space_errors_explained(directory, f"feature cache {directory.name}", need):
+    with space_errors_explained(directory, f"feature cache {directory.name}", _need(split, extractor)):
         make_once(directory, finished, compute, "caching features into")
     return directory
 
 
-def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, frames_per_batch: int,
-          device: str | torch.device | None, progress: bool, desc: str, directory: Path) -> None:
+def _need(split: TensorDict, extractor: FeatureExtractor) -> int:
+    return cache_bytes(*split[MASK].shape, extractor.feature_size)
+
+
+def open_cache(split_path: Path, extractor: FeatureExtractor) -> TensorDict:
+    """The extractor's cache of the split, writable in place: allocated (its disk checked and
+    reserved) if no process began it yet. The caller holds the cache's lock (``folder_lock``)."""
+    directory = cache_directory(split_path, extractor)
+    if not (directory / INFO_FILE).exists():
+        split = open_split(Path(split_path))
+        n, t = split[MASK].shape
+        check_space(_need(split, extractor), directory, f"feature cache {directory.name} of {Path(split_path).name}",
+                    "free space, or cache fewer or smaller features")
+        allocate_arrays(TensorDict({FEATURES: torch.zeros(n, t, extractor.feature_size, dtype=CACHE_DTYPE),
+                                    CHECKSUM: torch.zeros(n, dtype=torch.int64),
+                                    DONE: torch.zeros(n, dtype=torch.bool)}, batch_size=[n]), directory / DATA_DIR)
+        write_json_atomic(directory / INFO_FILE, _info(extractor), sort_keys=True)
+    return _open_cache(directory, extractor)
+
+
+def extraction_device(device: str | torch.device | None = None) -> torch.device:
+    """Where the extractor runs: ``device``, else the GPU if there is one."""
+    return torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
+
+
+def cache_episode(cache: TensorDict, split: TensorDict, index: int, extractor: FeatureExtractor,
+                  device: torch.device) -> int:
+    """Compute and store the features of the split's episode ``index`` (its valid frames, in one
+    extractor call), marking it done last; returns its number of frames."""
+    length = int(split[LENGTH][index])
+    features = extractor(split[PIXELS][index, :length].to(device)).to("cpu", CACHE_DTYPE)
+    cache[FEATURES][index, :length] = features
+    cache[CHECKSUM][index] = _checksum(cache[FEATURES][index])
+    cache[DONE][index] = True  # last: an episode counts once all of it is on disk
+    return length
+
+
+def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, device: str | torch.device | None,
+          progress: bool, desc: str, directory: Path) -> None:
     """Compute the features of the episodes not yet done in ``cache``, marking each done."""
     todo = [i for i in range(cache.shape[0]) if not bool(cache[DONE][i])]
-    device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
-    lengths = split[LENGTH]
-    per_batch = max(1, frames_per_batch // max(1, int(lengths.max())))
-    with tqdm(total=int(lengths[todo].sum()) if todo else 0, desc=desc, unit="frame", disable=not progress,
+    device = extraction_device(device)
+    with tqdm(total=int(split[LENGTH][todo].sum()) if todo else 0, desc=desc, unit="frame", disable=not progress,
               dynamic_ncols=True) as bar, ctrl_c_flag() as stop:
         try:
-            for start in range(0, len(todo), per_batch):
+            for i in todo:
                 if stop.is_set():
                     raise KeyboardInterrupt
-                episodes = todo[start:start + per_batch]
-                frames = torch.cat([split[PIXELS][i, :int(lengths[i])] for i in episodes])
-                features = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
-                for i, chunk in zip(episodes, features.split([int(lengths[i]) for i in episodes])):
-                    cache[FEATURES][i, :len(chunk)] = chunk
-                    cache[CHECKSUM][i] = _checksum(cache[FEATURES][i])
-                    cache[DONE][i] = True  # last: an episode counts once all of it is on disk
-                bar.update(len(frames))
+                bar.update(cache_episode(cache, split, i, extractor, device))
         except KeyboardInterrupt:
             bar.close()
             raise interrupted_at(directory, int(cache[DONE].sum()), cache.shape[0], desc) from None

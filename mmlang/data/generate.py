@@ -3,6 +3,10 @@
 Each episode's randomness derives from (seed, split, index), and every episode is recorded in
 a freshly reset world, so the bytes do not depend on the number of workers or on where an
 interrupted run stopped. Slots are marked done only after their data is written.
+
+Given the feature extractors a run will read, this process caches each episode's features as
+its worker hands it back, while the workers render the next ones: no second pass over the
+pixels, and the same bytes as one (``mmlang.data.features``).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import threading
 import time
 import uuid
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -32,6 +36,7 @@ from tqdm import tqdm
 from mmlang import __version__
 from mmlang.data.card import write_card
 from mmlang.data.conditions import EpisodeSpec, plan_split, split_counts
+from mmlang.data.features import FeatureExtractor, cache_directory, cache_episode, extraction_device, open_cache
 from mmlang.data.storage import (
     META_FILE,
     SPEC_FILE,
@@ -40,6 +45,7 @@ from mmlang.data.storage import (
     allocate,
     check_space,
     ctrl_c_flag,
+    folder_lock,
     interrupted_at,
     load_split,
     make_once,
@@ -139,20 +145,37 @@ def worker_pool(workers: int) -> Iterator[Any]:
         yield pool
 
 
-def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True, pool: Any = None) -> Path:
+def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True, pool: Any = None,
+             extractors: Sequence[FeatureExtractor] = ()) -> Path:
     """Make sure the split exists under ``root``: reuse it, resume it, or generate it, with
-    ``workers`` processes (or those of ``pool``, from ``worker_pool``). Another process
-    generating the same split is waited for, and its split reused."""
+    ``workers`` processes (or those of ``pool``, from ``worker_pool``), caching the features of
+    ``extractors`` of every episode it renders. Another process generating the same split is
+    waited for, and its split reused."""
     path = spec.directory(root)
     with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate()):
-        make_once(path, (path / META_FILE).exists, lambda: _generate(spec, path, workers, progress, pool),
-                  "generating")
+        make_once(path, (path / META_FILE).exists,
+                  lambda: _generate(spec, path, workers, progress, pool, extractors), "generating")
     load_split(spec, root, verify=False)  # refuses a mismatching or broken one
     return path
 
 
-def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: Any) -> None:
-    """Allocate the split (unless a run before did), render the episodes not yet done, finish."""
+def _caches_filled_alongside(stack: contextlib.ExitStack, path: Path,
+                             extractors: Sequence[FeatureExtractor]) -> list[tuple[FeatureExtractor, TensorDict]]:
+    """Each extractor's cache of the split at ``path``, locked for as long as ``stack`` lasts
+    (as ``features.compute_features`` locks it), allocated if new."""
+    caches = []
+    for extractor in extractors:
+        directory = cache_directory(path, extractor)
+        directory.parent.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(folder_lock(directory))
+        caches.append((extractor, open_cache(path, extractor)))
+    return caches
+
+
+def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: Any,
+              extractors: Sequence[FeatureExtractor]) -> None:
+    """Allocate the split (unless a run before did), render the episodes not yet done (caching
+    their features as they arrive), finish."""
     if spec.renderer != renderer().identity:
         raise DatasetError(f"split {spec.split} asks for pixels rendered by {spec.renderer!r}, but this process "
                            f"renders with {renderer().describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
@@ -173,14 +196,18 @@ def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: A
     start = time.perf_counter()
     token = uuid.uuid4().hex
     tasks = [_Task(str(path), token, spec.world, spec.max_frames, e) for e in todo]
-    with tqdm(total=len(plan), initial=len(plan) - len(todo), desc=f"{spec.split}", unit="ep",
-              disable=not progress, dynamic_ncols=True) as bar, contextlib.ExitStack() as stack:
+    with tqdm(total=len(plan), initial=len(plan) - len(todo), desc=spec.split + (" + features" if extractors else ""),
+              unit="ep", disable=not progress, dynamic_ncols=True) as bar, contextlib.ExitStack() as stack:
+        caches = _caches_filled_alongside(stack, path, extractors) if tasks else []
+        split, device = open_split(path), extraction_device()
         if pool is None and tasks:
             pool = stack.enter_context(worker_pool(workers))
         stop = stack.enter_context(ctrl_c_flag())
         results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
         try:
-            for _ in _until(stop, results, len(tasks)):
+            for index, _, _ in _until(stop, results, len(tasks)):
+                for extractor, cache in caches:
+                    cache_episode(cache, split, index, extractor, device)
                 bar.update()
         except KeyboardInterrupt:
             bar.close()
@@ -209,11 +236,13 @@ def _until(stop: threading.Event, results: Iterator[Any], count: int) -> Iterato
         raise KeyboardInterrupt
 
 
-def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, progress: bool = True) -> list[Path]:
-    """``generate`` every split, the missing ones sharing one pool of ``workers`` processes."""
+def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, progress: bool = True,
+                    extractors: Sequence[FeatureExtractor] = ()) -> list[Path]:
+    """``generate`` every split (caching the features of ``extractors`` as it goes), the missing
+    ones sharing one pool of ``workers`` processes."""
     missing = any(not (spec.directory(root) / META_FILE).exists() for spec in specs)
     with worker_pool(workers if missing else 1) as pool:
-        return [generate(spec, root, workers, progress, pool) for spec in specs]
+        return [generate(spec, root, workers, progress, pool, extractors) for spec in specs]
 
 
 def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float, workers: int) -> None:

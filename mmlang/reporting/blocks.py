@@ -5,6 +5,7 @@ which also has ``include`` and ``benchmark``)."""
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Callable, Iterable
 from typing import Any
@@ -45,6 +46,15 @@ def _kernels(run: dict[str, Any]) -> str:
     return "CPU's own (opted out)" if kernels.get("native_requested") else "pinned to AVX2"
 
 
+def _feature_format(run: dict[str, Any]) -> str:
+    """How the run's frozen features were computed (``FEATURE_FORMAT``): runs recorded before
+    results.json named their features used format 1, several episodes per extractor call."""
+    fingerprints = list((run.get("features") or {}).values())
+    formats = {json.loads(f).get("format", 1) if f.startswith("{") else None for f in fingerprints} or {1}
+    return ", ".join({1: "episodes batched (format 1)", 2: "one call per episode (format 2)"}.get(f, f"format {f}")
+                     for f in sorted(formats, key=str))
+
+
 def default_job() -> str:
     """The default experiment's free-running sentence accuracy over its committed runs, by
     machine and kernels, and the range over all: what a user of the main job should expect."""
@@ -54,24 +64,26 @@ def default_job() -> str:
         differ = differing_keys(runs[0], run)
         if differ:
             raise ValueError(f"{file} is not a run of the default experiment as {files[0]}: it differs in {differ[:5]}")
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for run in runs:
         machine = (run.get("provenance") or {}).get("machine") or {}
-        groups.setdefault((machine_label(machine) if machine else "machine not recorded", _kernels(run)), []).append(run)
-    header = "| runs | seeds | machine | CPU kernels | " + " | ".join(label for _, label in DEFAULT_JOB_SETS) + " |"
-    lines = [header, "|---|---|---|---|" + "---|" * len(DEFAULT_JOB_SETS)]
+        key = (machine_label(machine) if machine else "machine not recorded", _kernels(run), _feature_format(run))
+        groups.setdefault(key, []).append(run)
+    header = ("| runs | seeds | machine | CPU kernels | frozen features | "
+              + " | ".join(label for _, label in DEFAULT_JOB_SETS) + " |")
+    lines = [header, "|---|---|---|---|---|" + "---|" * len(DEFAULT_JOB_SETS)]
 
-    def row(name: str, group: list[dict[str, Any]], machine: str, kernels: str) -> str:
+    def row(name: str, group: list[dict[str, Any]], machine: str, kernels: str, features: str) -> str:
         seeds = ", ".join(str(s) for s in sorted({int(r["config"]["seed"]) for r in group}))
         cells = []
         for set_name, _ in DEFAULT_JOB_SETS:
             spread = Spread.of([r["metrics"][set_name][MODE]["sentence_acc"] for r in group])
             cells.append(f"{spread.percent()} ({_percent_range(spread.values)})" if spread.n > 1 else spread.percent())
-        return f"| {name} | {seeds} | {machine} | {kernels} | " + " | ".join(cells) + " |"
+        return f"| {name} | {seeds} | {machine} | {kernels} | {features} | " + " | ".join(cells) + " |"
 
-    for (machine, kernels), group in sorted(groups.items(), key=lambda kv: -len(kv[1])):
-        lines.append(row(str(len(group)), group, machine, kernels))
-    lines.append(row(f"all {len(runs)}", runs, f"{len(groups)} groups", "–"))
+    for (machine, kernels, features), group in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+        lines.append(row(str(len(group)), group, machine, kernels, features))
+    lines.append(row(f"all {len(runs)}", runs, f"{len(groups)} groups", "–", "–"))
     sizes = {s: runs[0]["metrics"][s][MODE]["n_sentences"] for s, _ in DEFAULT_JOB_SETS}
     lines += ["", "Free-running sentence accuracy (%), mean ± std over the runs (min–max); episodes per set: "
               + ", ".join(f"{label} {sizes[s]}" for s, label in DEFAULT_JOB_SETS) + ". "

@@ -59,8 +59,9 @@ from mmlang.models.encoders.images import IMAGENET_MEAN, IMAGENET_STD, WeightsUn
 from mmlang.models.encoders.runtimes import OnnxReadOut, check_runtime, runtime_identity
 from mmlang.models.encoders.weights import file_identity, torchvision_state
 
-#: Bump when the way features are computed changes (stale caches are then recomputed).
-FEATURE_FORMAT = 1
+#: Bump when the way features are computed changes (stale caches are then recomputed). 2: one
+#: extractor call per episode (``mmlang.data.features``), where 1 batched several episodes.
+FEATURE_FORMAT = 2
 POOLS = ("avg", "max", "grid")
 #: Where a run's read-out is set (named in the errors of the layout accessors).
 POOL_SETTING = "model.encoders.vision.backbone.pool"
