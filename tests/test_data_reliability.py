@@ -41,9 +41,9 @@ from mmlang.data.storage import (
     world_from_config,
 )
 from mmlang.files import BrokenFileError
-from mmlang.training import run
+from mmlang.training import build_data, build_model, run
 from mmlang.keys import SPLIT_KEYS
-from helpers import compose_run, run_cli
+from helpers import compose_run, composed, run_cli
 from test_datasets import TINY_WORLD, _same, condition  # noqa: F401  (condition: the fixture)
 
 #: A file-size limit below the reference split's pixels (207 kB) and a 512-wide feature cache (123 kB).
@@ -136,6 +136,20 @@ def test_a_feature_cache_too_large_for_the_disk_is_refused_before_the_extractor_
     with pytest.raises(DatasetError, match="needs about 48 MB but only 30 MB are free"):
         compute_features(spec.directory(root), wide, progress=False)
     assert wide.calls == 0 and not cache_directory(spec.directory(root), wide).exists()  # nothing allocated
+
+
+@pytest.mark.parametrize("scale", ["large", "study"])
+def test_a_condition_at_the_studys_episode_counts_needs_under_a_gigabyte_without_its_pixels(scale: str,
+                                                                                           tmp_path: Path) -> None:
+    """What ``prepare_data`` will write for the default experiment's training and validation
+    splits at the study's episode counts (the shared test sets aside), at 128x72 and at the
+    study's 398x224: under 1 GB with ``data.keep_pixels=false``, many times that with pixels."""
+    need = {}
+    for keep in (True, False):
+        cfg = composed(f"scale={scale}", f"paths.data_dir={tmp_path}", "data.test_sets=[]", f"data.keep_pixels={keep}")
+        model = build_model(cfg)
+        need[keep] = build_data(cfg, keys=model.batch_keys, features=model.cached_features()).disk_need()
+    assert need[False] < 10**9 < 8 * need[False] < need[True]
 
 
 def test_allocated_arrays_own_their_disk_blocks(reference: tuple[SplitSpec, Path]) -> None:
@@ -332,6 +346,37 @@ def test_a_drop_or_restore_cut_off_mid_swap_loses_nothing_and_is_finished_by_rer
     assert torch.equal(load_split(spec, root)["pixels"], pixels) and not pixels_dropped(path)
 
 
+def test_a_split_made_without_pixels_is_the_pixel_keeping_one_but_for_them(own_split) -> None:
+    """Made without pixels, a split's frames pass from the simulator to the extractor only: its
+    folder holds none, its labels, pixel checksums, features and dataset card are those of the
+    split made with them, a new backbone names the restore command, and that command renders the
+    pixels back byte for byte. Cut off before an episode's features were stored, the rerun
+    renders that episode again."""
+    spec, root, pixels = own_split
+    with_pixels = spec.directory(root)
+    compute_features(with_pixels, MeanColour(8), progress=False)
+    elsewhere = root / "without_pixels"
+
+    def cut_off() -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt, match="generating train: 1 of 3 episodes are on disk"):
+        generation.generate(spec, elsewhere, progress=False, extractors=[MeanColour(8, before_first=cut_off)],
+                            without_pixels="RESTORE")
+    extractor = MeanColour(8)
+    path = generation.generate(spec, elsewhere, progress=False, extractors=[extractor], without_pixels="RESTORE")
+    assert extractor.calls == 3  # the cut-off episode again, and the card's samples (their frames are not kept)
+    assert pixels_dropped(path) and not list(path.rglob("pixels.memmap"))
+    made, reference = load_split(spec, elsewhere), open_split(with_pixels)
+    assert all(torch.equal(made[key], reference[key]) for key in made.keys())
+    assert same_features(path, extractor, pixels)
+    assert (path / "samples.png").read_bytes() == (with_pixels / "samples.png").read_bytes()
+    with pytest.raises(DatasetError, match="needs the pixels of .*: RESTORE"):
+        compute_features(path, MeanColour(feature_size=4), progress=False)
+    restore_pixels(spec, elsewhere, progress=False)
+    assert torch.equal(load_split(spec, elsewhere)["pixels"], pixels)
+
+
 def test_pixels_rendered_differently_are_refused(own_split) -> None:
     """A restore whose episodes do not match the recorded checksums (here: one altered on disk)
     swaps nothing in and says which episodes differ."""
@@ -356,11 +401,11 @@ def test_labels_stay_checked_once_the_pixels_are_dropped(own_split) -> None:
 
 
 @pytest.mark.long
-def test_a_run_told_not_to_keep_pixels_drops_them_after_caching_and_gives_the_same_numbers(tmp_path: Path) -> None:
-    """``data.keep_pixels=false``: after the feature caches, every split of the run is left without
-    its pixels, naming the command that renders them back (tools/pixels.py with the run's own
-    overrides); the run's metrics equal those of the same run keeping its pixels, and the
-    restore command puts the generated pixels back byte for byte."""
+def test_a_run_told_not_to_keep_pixels_keeps_none_and_gives_the_same_numbers(tmp_path: Path) -> None:
+    """``data.keep_pixels=false``: every split of the run is made without its pixels (they go
+    from the simulator to the feature cache only), naming the command that renders them back
+    (tools/pixels.py with the run's own overrides); the run's metrics equal those of the same
+    run keeping its pixels, and the restore command puts the generated pixels back byte for byte."""
     metrics = {}
     for keep in ("true", "false"):
         cfg = compose_run(tmp_path / f"run_{keep}", tmp_path / f"data_{keep}", "experiment=tiny",

@@ -5,8 +5,8 @@
 #   python train.py -m grid=leave_outs
 #   python train.py -m grid=leave_outs experiment=grid/v1_c1_o4_a4 leave_out=left_bottle_ring
 # Every leave-out has its own training, validation and test splits (at 128x72 about 0.6 GB of
-# pixels per condition, 60 GB for the grid): their pixels are dropped once their features are
-# cached (data.keep_pixels=false; tools/pixels.py action=restore renders them back). Runs write
+# pixels per condition, 60 GB for the grid): they keep no pixels, only their features
+# (data.keep_pixels=false; tools/pixels.py action=restore renders them back). Runs write
 # outputs/grid/small/<leave_out>/<experiment>/seed_0/ and copy their results.json to
 # experiments/results/small_leave_outs/<leave_out>/ (committed); the study's leave-out is
 # grid=small's own runs (experiments/results/small/).

@@ -3,9 +3,11 @@ researcher can see what a model will be trained on."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from tensordict import TensorDict
 
 from mmlang.data.conditions import EpisodeSpec
@@ -17,7 +19,7 @@ CARD_FILE = "card.md"
 SHEET_FILE = "samples.png"
 
 
-def _sample_episodes(plan: list[EpisodeSpec], per_action: int = 1) -> list[EpisodeSpec]:
+def sample_episodes(plan: list[EpisodeSpec], per_action: int = 1) -> list[EpisodeSpec]:
     """The first episode(s) of each action in the plan, for the contact sheet."""
     seen: dict[str, int] = {}
     chosen = []
@@ -28,14 +30,17 @@ def _sample_episodes(plan: list[EpisodeSpec], per_action: int = 1) -> list[Episo
     return chosen
 
 
-def write_card(path: Path, meta: dict[str, Any], td: TensorDict, plan: list[EpisodeSpec]) -> None:
-    """Write ``card.md`` and ``samples.png`` describing the split in ``path``."""
-    samples = _sample_episodes(plan)
+def write_card(path: Path, meta: dict[str, Any], td: TensorDict, plan: list[EpisodeSpec],
+               sample_frames: Mapping[int, np.ndarray] | None = None) -> None:
+    """Write ``card.md`` and ``samples.png`` describing the split in ``path``; the frames of the
+    ``sample_episodes`` come from the split, or from ``sample_frames`` (index -> frames) for a
+    split made without its pixels."""
     episodes = []
-    for e in samples:
+    for e in sample_episodes(plan):
         n = int(td[LENGTH][e.index])
         title = e.interaction.sentence + (f"  (distractor: {' '.join(e.distractor)})" if e.distractor else "")
-        episodes.append((title, td[PIXELS][e.index, :n].numpy(), td[WORD][e.index, :n].tolist()))
+        frames = td[PIXELS][e.index, :n].numpy() if sample_frames is None else sample_frames[e.index]
+        episodes.append((title, frames, td[WORD][e.index, :n].tolist()))
     contact_sheet(episodes, path / SHEET_FILE)
 
     spec = meta["spec"]

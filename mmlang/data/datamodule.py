@@ -117,8 +117,9 @@ class StudyDataModule(L.LightningDataModule):
         test_sets: which of the four shared test sets to evaluate on.
         batch_size, num_workers, pin_memory: the loaders' settings.
         generation_workers: simulator processes for missing splits (the bytes do not depend on it).
-        keep_pixels: false drops every split's pixels once its features are cached, unless the
-            model reads pixels (``mmlang.data.pixels.drop_pixels``; the numbers do not change).
+        keep_pixels: false keeps no split's pixels, unless the model reads them: a split made now
+            passes them from the simulator to the feature extractors only, one made before drops
+            them once its features are cached (``mmlang.data.pixels``; the numbers do not change).
         renderer: whose pixels to read: null for this machine's renderer (generating what is
             missing), or a renderer kind or identity (``lavapipe``, ``lavapipe vulkan 1.4.305``)
             whose splits are on disk (``mmlang.data.storage.rendered_by``): data made on another
@@ -222,31 +223,37 @@ class StudyDataModule(L.LightningDataModule):
         for spec in {spec.digest: spec for spec in self.specs.values()}.values():
             path = spec.directory(self.root)
             if not (path / SPEC_FILE).exists():
-                need += spec.bytes_estimate()
+                need += spec.bytes_estimate(pixels=self._keeps_pixels())
             for extractor in self.features.values():
                 if not (cache_directory(path, extractor) / INFO_FILE).exists():
                     need += cache_bytes(spec.n_episodes, spec.max_frames, extractor.feature_size)
         return need
 
     def prepare_data(self) -> None:
-        """Generate whatever split is missing, caching its features as its episodes arrive, then
-        cache what generation did not (splits made before; both resume), then drop the pixels if
-        ``keep_pixels`` is false and the model reads cached features only."""
+        """Generate whatever split is missing, caching its features as its episodes arrive (and,
+        if no pixels are kept, keeping none of them), then cache what generation did not (splits
+        made before; both resume), then drop the pixels of those if none are kept."""
         start = time.perf_counter()
         generate_splits(list(self.specs.values()), self.root, workers=self.generation_workers,
-                        extractors=list(self.features.values()))
+                        extractors=list(self.features.values()),
+                        without_pixels=None if self._keeps_pixels() else self.restore_command)
         generated = time.perf_counter()
         for spec in self.specs.values():
             for extractor in self.features.values():
                 compute_features(spec.directory(self.root), extractor)
         self.seconds["generation"] += generated - start
         self.seconds["features"] += time.perf_counter() - generated
-        if not self.keep_pixels and self.features and PIXELS not in self.keys:
+        if not self._keeps_pixels():
             freed = sum(drop_pixels(spec, self.root, self.restore_command)
                         for spec in {spec.digest: spec for spec in self.specs.values()}.values())
             if freed:
                 log.info("data.keep_pixels=false: dropped %s of pixels; to restore them: %s", human_bytes(freed),
                          self.restore_command)
+
+    def _keeps_pixels(self) -> bool:
+        """Whether the splits keep their pixels: asked to, or the model reads them, or it reads no
+        cached features (a split without pixels would then have nothing to read)."""
+        return self.keep_pixels or not self.features or PIXELS in self.keys
 
     def setup(self, stage: str | None = None) -> None:
         for split, spec in self.specs.items():

@@ -128,16 +128,14 @@ def extraction_device(device: str | torch.device | None = None) -> torch.device:
     return torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
 
 
-def cache_episode(cache: TensorDict, split: TensorDict, index: int, extractor: FeatureExtractor,
+def cache_episode(cache: TensorDict, index: int, frames: Tensor, extractor: FeatureExtractor,
                   device: torch.device) -> int:
-    """Compute and store the features of the split's episode ``index`` (its valid frames, in one
-    extractor call), marking it done last; returns its number of frames."""
-    length = int(split[LENGTH][index])
-    features = extractor(split[PIXELS][index, :length].to(device)).to("cpu", CACHE_DTYPE)
-    cache[FEATURES][index, :length] = features
+    """Compute and store the features of episode ``index`` from its valid ``frames``, in one
+    extractor call, marking it done last; returns its number of frames."""
+    cache[FEATURES][index, :len(frames)] = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
     cache[CHECKSUM][index] = _checksum(cache[FEATURES][index])
     cache[DONE][index] = True  # last: an episode counts once all of it is on disk
-    return length
+    return len(frames)
 
 
 def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, device: str | torch.device | None,
@@ -151,7 +149,7 @@ def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, dev
             for i in todo:
                 if stop.is_set():
                     raise KeyboardInterrupt
-                bar.update(cache_episode(cache, split, i, extractor, device))
+                bar.update(cache_episode(cache, i, split[PIXELS][i, :int(split[LENGTH][i])], extractor, device))
         except KeyboardInterrupt:
             bar.close()
             raise interrupted_at(directory, int(cache[DONE].sum()), cache.shape[0], desc) from None

@@ -29,16 +29,18 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
 from mmlang import __version__
-from mmlang.data.card import write_card
+from mmlang.data.card import sample_episodes, write_card
 from mmlang.data.conditions import EpisodeSpec, plan_split, split_counts
 from mmlang.data.features import FeatureExtractor, cache_directory, cache_episode, extraction_device, open_cache
 from mmlang.data.storage import (
     META_FILE,
+    PIXELS_DROPPED_FILE,
     SPEC_FILE,
     DatasetError,
     SplitSpec,
@@ -111,8 +113,9 @@ class _Task:
     episode: EpisodeSpec
 
 
-def _render(task: _Task) -> tuple[int, int, int]:
-    """Record one planned episode into its slot; returns (index, length, attempts)."""
+def _render(task: _Task) -> tuple[int, int, int, np.ndarray | None]:
+    """Record one planned episode into its slot; returns (index, length, attempts, and, where
+    the split keeps no pixels, the episode's frames)."""
     from mmlang.envs.recording import record
 
     env, controller = _simulator(task.world, task.max_frames)
@@ -120,7 +123,9 @@ def _render(task: _Task) -> tuple[int, int, int]:
     rec = record(env, controller, episode.interaction, episode.distractor, episode.episode_seed)
     frames, n = rec.frames, rec.frames.shape[0]
     i = episode.index
-    td[PIXELS][i, :n] = frames[PIXELS]
+    passed_on = None if PIXELS in td.keys() else frames[PIXELS].numpy()
+    if passed_on is None:
+        td[PIXELS][i, :n] = frames[PIXELS]
     td[JOINTS][i, :n] = frames[JOINTS]
     td[WORD][i, :n] = frames[WORD]
     td[MASK][i, :n] = True
@@ -128,9 +133,9 @@ def _render(task: _Task) -> tuple[int, int, int]:
     td[DISTRACTOR][i] = torch.tensor(distractor_ids(episode.distractor))
     td[LENGTH][i] = n
     td[ATTEMPTS][i] = rec.attempts
-    stamp_checksums(td, i)
+    stamp_checksums(td, i, passed_on)
     td[DONE][i] = True  # last: a slot counts only once all of it is on disk
-    return i, n, rec.attempts
+    return i, n, rec.attempts, passed_on
 
 
 @contextlib.contextmanager
@@ -146,15 +151,22 @@ def worker_pool(workers: int) -> Iterator[Any]:
 
 
 def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool = True, pool: Any = None,
-             extractors: Sequence[FeatureExtractor] = ()) -> Path:
+             extractors: Sequence[FeatureExtractor] = (), without_pixels: str | None = None) -> Path:
     """Make sure the split exists under ``root``: reuse it, resume it, or generate it, with
     ``workers`` processes (or those of ``pool``, from ``worker_pool``), caching the features of
     ``extractors`` of every episode it renders. Another process generating the same split is
-    waited for, and its split reused."""
+    waited for, and its split reused.
+
+    ``without_pixels`` (the command that renders them back, which errors name), with
+    ``extractors``, makes a new split without its pixels: they pass from the workers to the
+    extractors and are not kept, so the split takes its joints, words and features' disk only
+    (``mmlang.data.pixels`` renders them back, checked against the checksums recorded here)."""
     path = spec.directory(root)
-    with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate()):
+    pixels = without_pixels is None or not extractors
+    with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate(pixels)):
         make_once(path, (path / META_FILE).exists,
-                  lambda: _generate(spec, path, workers, progress, pool, extractors), "generating")
+                  lambda: _generate(spec, path, workers, progress, pool, extractors, without_pixels if not pixels else None),
+                  "generating")
     load_split(spec, root, verify=False)  # refuses a mismatching or broken one
     return path
 
@@ -172,47 +184,68 @@ def _caches_filled_alongside(stack: contextlib.ExitStack, path: Path,
     return caches
 
 
+def _allocate(spec: SplitSpec, path: Path, extractors: Sequence[FeatureExtractor], without_pixels: str | None) -> None:
+    """Reserve the split's arrays (without pixels if ``without_pixels`` names how to render them
+    back, recorded as ``mmlang.data.pixels.drop_pixels`` records it), then its spec, which lets work start."""
+    for old in superseded(spec, path):
+        log.warning("%s holds this split in an older data format, which this mmlang does not read (its labels are "
+                    "not under the checksum); it is made anew in %s: delete %s to free its disk", old, path, old)
+    check_space(spec.bytes_estimate(without_pixels is None), path, f"split {spec.split} ({spec.n_episodes} episodes)",
+                "free space, lower data.episodes or the image size")
+    allocate(spec, path, pixels=without_pixels is None)
+    if without_pixels is not None:
+        write_json_atomic(path / PIXELS_DROPPED_FILE, {"restore": without_pixels, "feature_caches": {
+            e.digest: e.fingerprint for e in extractors}}, sort_keys=True)
+    write_json_atomic(path / SPEC_FILE, spec.identity(), sort_keys=True)
+
+
 def _generate(spec: SplitSpec, path: Path, workers: int, progress: bool, pool: Any,
-              extractors: Sequence[FeatureExtractor]) -> None:
+              extractors: Sequence[FeatureExtractor], without_pixels: str | None) -> None:
     """Allocate the split (unless a run before did), render the episodes not yet done (caching
-    their features as they arrive), finish."""
+    their features as they arrive), finish. A split begun without pixels is finished without
+    them, and there an episode is done only once its features are: one whose features were cut
+    off is rendered again, as are the dataset card's sample episodes (their frames are not kept)."""
     if spec.renderer != renderer().identity:
         raise DatasetError(f"split {spec.split} asks for pixels rendered by {spec.renderer!r}, but this process "
                            f"renders with {renderer().describe()}; set VK_ICD_FILENAMES to that driver's ICD json, "
                            "or leave SplitSpec.renderer at its default")
     if not (path / SPEC_FILE).exists():
-        for old in superseded(spec, path):
-            log.warning("%s holds this split in an older data format, which this mmlang does not read (its labels are "
-                        "not under the checksum); it is made anew in %s: delete %s to free its disk", old, path, old)
-        check_space(spec.bytes_estimate(), path, f"split {spec.split} ({spec.n_episodes} episodes)",
-                    "free space, lower data.episodes or the image size")
-        allocate(spec, path)
-        write_json_atomic(path / SPEC_FILE, spec.identity(), sort_keys=True)
+        _allocate(spec, path, extractors, without_pixels)
     plan = plan_split(spec.condition, spec.split, spec.n_episodes, spec.seed)
-    done = open_split(path)[DONE].numpy()
-    todo = [e for e in plan if not done[e.index]]
-    if todo and len(todo) < len(plan):
-        log.info("resuming %s: %d of %d episodes already on disk", path, len(plan) - len(todo), len(plan))
     start = time.perf_counter()
-    token = uuid.uuid4().hex
-    tasks = [_Task(str(path), token, spec.world, spec.max_frames, e) for e in todo]
-    with tqdm(total=len(plan), initial=len(plan) - len(todo), desc=spec.split + (" + features" if extractors else ""),
-              unit="ep", disable=not progress, dynamic_ncols=True) as bar, contextlib.ExitStack() as stack:
-        caches = _caches_filled_alongside(stack, path, extractors) if tasks else []
+    with contextlib.ExitStack() as stack:
+        caches = _caches_filled_alongside(stack, path, extractors)
         split, device = open_split(path), extraction_device()
-        if pool is None and tasks:
-            pool = stack.enter_context(worker_pool(workers))
-        stop = stack.enter_context(ctrl_c_flag())
-        results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
-        try:
-            for index, _, _ in _until(stop, results, len(tasks)):
-                for extractor, cache in caches:
-                    cache_episode(cache, split, index, extractor, device)
-                bar.update()
-        except KeyboardInterrupt:
-            bar.close()
-            raise interrupted_at(path, int(open_split(path)[DONE].sum()), len(plan), f"generating {spec.split}") from None
-    _finish(spec, path, plan, time.perf_counter() - start, workers)
+        done = split[DONE].numpy().copy()
+        kept = PIXELS in split.keys()
+        samples = set() if kept else {e.index for e in sample_episodes(plan)}
+        if not kept:
+            for _, cache in caches:
+                done &= cache[DONE].numpy()
+        todo = [e for e in plan if not done[e.index] or e.index in samples]
+        if len(todo) < len(plan):
+            log.info("resuming %s: %d of %d episodes already on disk", path, len(plan) - len(todo), len(plan))
+        token = uuid.uuid4().hex
+        tasks = [_Task(str(path), token, spec.world, spec.max_frames, e) for e in todo]
+        sample_frames: dict[int, np.ndarray] = {}
+        with tqdm(total=len(plan), initial=len(plan) - len(todo), desc=spec.split + (" + features" if extractors else ""),
+                  unit="ep", disable=not progress, dynamic_ncols=True) as bar:
+            if pool is None and tasks:
+                pool = stack.enter_context(worker_pool(workers))
+            stop = stack.enter_context(ctrl_c_flag())
+            results = map(_render, tasks) if pool is None else pool.imap_unordered(_render, tasks, chunksize=1)
+            try:
+                for index, length, _, passed_on in _until(stop, results, len(tasks)):
+                    frames = split[PIXELS][index, :length] if passed_on is None else torch.from_numpy(passed_on)
+                    for extractor, cache in caches:
+                        cache_episode(cache, index, frames, extractor, device)
+                    if index in samples:
+                        sample_frames[index] = passed_on
+                    bar.update()
+            except KeyboardInterrupt:
+                bar.close()
+                raise interrupted_at(path, int(open_split(path)[DONE].sum()), len(plan), f"generating {spec.split}") from None
+    _finish(spec, path, plan, time.perf_counter() - start, workers, None if kept else sample_frames)
 
 
 def _until(stop: threading.Event, results: Iterator[Any], count: int) -> Iterator[Any]:
@@ -237,16 +270,19 @@ def _until(stop: threading.Event, results: Iterator[Any], count: int) -> Iterato
 
 
 def generate_splits(specs: list[SplitSpec], root: str | Path, workers: int = 1, progress: bool = True,
-                    extractors: Sequence[FeatureExtractor] = ()) -> list[Path]:
-    """``generate`` every split (caching the features of ``extractors`` as it goes), the missing
-    ones sharing one pool of ``workers`` processes."""
+                    extractors: Sequence[FeatureExtractor] = (), without_pixels: str | None = None) -> list[Path]:
+    """``generate`` every split (caching the features of ``extractors`` as it goes, and without
+    pixels where ``without_pixels`` says how to render them back), the missing ones sharing one
+    pool of ``workers`` processes."""
     missing = any(not (spec.directory(root) / META_FILE).exists() for spec in specs)
     with worker_pool(workers if missing else 1) as pool:
-        return [generate(spec, root, workers, progress, pool, extractors) for spec in specs]
+        return [generate(spec, root, workers, progress, pool, extractors, without_pixels) for spec in specs]
 
 
-def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float, workers: int) -> None:
-    """Write the metadata (marking the split complete) and the dataset card."""
+def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float, workers: int,
+            sample_frames: dict[int, np.ndarray] | None) -> None:
+    """Write the metadata (marking the split complete) and the dataset card (its sample
+    episodes' frames from the split, or ``sample_frames``)."""
     td = open_split(path)
     if not bool(td[DONE].all()):
         raise DatasetError(f"{path}: some episodes were not written")
@@ -271,6 +307,6 @@ def _finish(spec: SplitSpec, path: Path, plan: list[EpisodeSpec], seconds: float
         "generation_seconds_last_run": seconds,
         "workers_last_run": workers,
     }
-    write_card(path, meta, td, plan)
+    write_card(path, meta, td, plan, sample_frames)
     write_json_atomic(path / META_FILE, meta, sort_keys=True)
 

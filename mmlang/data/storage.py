@@ -139,9 +139,10 @@ class SplitSpec:
         group = "tests" if self.split in TEST_SPLITS else self.condition.name
         return Path(root) / group / f"{self.split}-{self.digest}"
 
-    def bytes_estimate(self) -> int:
+    def bytes_estimate(self, pixels: bool = True) -> int:
+        """The disk the split's arrays take (``pixels=False``: made without its pixels)."""
         cam = self.world.camera
-        per_frame = cam.height * cam.width * 3 + N_ARM_JOINTS * 4 + 8 + 1
+        per_frame = cam.height * cam.width * 3 * pixels + N_ARM_JOINTS * 4 + 8 + 1
         return self.n_episodes * (self.max_frames * per_frame + 64)
 
 
@@ -195,11 +196,12 @@ def world_from_config(width: int, height: int, **camera: Any) -> WorldConfig:
     return WorldConfig(camera=CameraConfig(width=width, height=height, **camera))
 
 
-def allocate(spec: SplitSpec, path: Path) -> TensorDict:
-    """Preallocate the split's memory-mapped arrays (zeros, no episode done) in ``path``."""
+def allocate(spec: SplitSpec, path: Path, pixels: bool = True) -> TensorDict:
+    """Preallocate the split's memory-mapped arrays (zeros, no episode done) in ``path``; all
+    but the pixels with ``pixels=False``."""
     cam, n, t = spec.world.camera, spec.n_episodes, spec.max_frames
     empty = TensorDict({
-        PIXELS: torch.zeros(n, t, cam.height, cam.width, 3, dtype=torch.uint8),
+        **({PIXELS: torch.zeros(n, t, cam.height, cam.width, 3, dtype=torch.uint8)} if pixels else {}),
         JOINTS: torch.zeros(n, t, N_ARM_JOINTS, dtype=torch.float32),
         WORD: torch.zeros(n, t, dtype=torch.int64),
         MASK: torch.zeros(n, t, dtype=torch.bool),
@@ -315,10 +317,18 @@ def pixels_checksum(td: TensorDict, index: int) -> int:
     return episode_checksum(td, index, (PIXELS,))
 
 
-def stamp_checksums(td: TensorDict, index: int) -> None:
-    """Record both checksums of episode ``index``, whose arrays are all written."""
+def frames_checksum(frames: np.ndarray, max_frames: int) -> int:
+    """``pixels_checksum`` of an episode slot holding ``frames`` (``[n, H, W, 3]``), the rest
+    of its ``max_frames`` zero: the checksum of pixels that are not kept."""
+    frames = np.ascontiguousarray(frames)
+    return zlib.crc32(bytes((max_frames - frames.shape[0]) * frames[0].nbytes), zlib.crc32(frames.tobytes()))
+
+
+def stamp_checksums(td: TensorDict, index: int, frames: np.ndarray | None = None) -> None:
+    """Record both checksums of episode ``index``, whose arrays are all written (its pixels
+    too, or, for a split made without them, given as ``frames``)."""
     td[CHECKSUM][index] = episode_checksum(td, index)
-    td[PIXELS_CHECKSUM][index] = pixels_checksum(td, index)
+    td[PIXELS_CHECKSUM][index] = pixels_checksum(td, index) if frames is None else frames_checksum(frames, td[MASK].shape[1])
 
 
 def verify_checksums(td: TensorDict, path: Path, fix: str, pixels: bool = True) -> None:

@@ -20,9 +20,10 @@ num_workers: 0
 pin_memory: false
 # Frames per episode slot; an interaction that would take longer is retried with a new placement.
 max_frames: 40
-# Keep every split's pixels once its frozen features are cached (false: drop them as
-# tools/pixels.py action=drop does, naming the restore command; a model reading pixels keeps
-# them). At 128x72 they are nearly all of a split's bytes; the features give the same numbers.
+# Keep every split's pixels (false: a split made now passes them from the simulator to the
+# frozen features' cache only, one made before drops them once its features are cached; both
+# name the restore command, tools/pixels.py action=restore; a model reading pixels keeps them).
+# They are nearly all of a split's bytes; the features give the same numbers.
 keep_pixels: true
 # Check every episode's checksum on load (about a second per thousand episodes at 128x72).
 verify: true
