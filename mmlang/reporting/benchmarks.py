@@ -86,6 +86,18 @@ def workers_table(*records: dict[str, Any]) -> str:
     return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
 
 
+def alongside_table(*records: dict[str, Any]) -> str:
+    """A split's frozen features cached in a second pass or while it is generated, one row per
+    ``alongside --record`` file."""
+    rows = ["| size, episodes | generation alone | + second pass | = two passes | features while generating | "
+            "speed-up | while generating / generation alone | same bytes |", "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        rows.append(f"| {r['size']}, {r['episodes']} | {r['generation_s']:.1f} s | {r['second_pass_s']:.1f} s | "
+                    f"{r['generation_s'] + r['second_pass_s']:.1f} s | {r['alongside_s']:.1f} s | {r['speedup']:.2f}x | "
+                    f"{r['alongside_over_generation_alone']:.2f} | {'yes' if r['same_bytes'] else 'no'} |")
+    return "\n".join(rows + ["", "Mean of two rounds. Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+
+
 def profile_table(*records: dict[str, Any]) -> str:
     """Where a recorded frame's time goes, ms per frame, one column per ``profile --record`` file."""
     buckets = [k.removeprefix("ms/frame ") for k in records[0] if k.startswith("ms/frame ")]
@@ -109,6 +121,7 @@ def suite_table(*records: dict[str, Any]) -> str:
 #: The tables a document can show: ``benchmark <name>:<record>[,<record>...]``.
 TABLES: dict[str, Callable[..., str]] = {"kernels": kernels_table, "backbone": backbone_table,
                                          "generation": generation_table, "workers": workers_table,
+                                         "alongside": alongside_table,
                                          "profile": profile_table, "suite": suite_table}
 
 
