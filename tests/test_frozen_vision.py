@@ -204,8 +204,14 @@ def test_features_cached_while_generating_are_the_second_passes_bytes(tmp_path: 
     """Given the extractor, generation caches each episode as its worker hands it back, and no
     second pass is needed; cut off after two episodes' features, the rerun caches the episodes
     it renders and the second pass only the one left. Either way the cache is byte for byte the
-    one a second pass over the finished split makes."""
-    compute_features(split_dir, backbone, progress=False)
+    one a second pass over the finished split makes, whatever number of threads its caller
+    runs PyTorch on."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1 if threads > 1 else 2)
+    try:
+        compute_features(split_dir, backbone, progress=False)
+    finally:
+        torch.set_num_threads(threads)
     second_pass = cached_bytes(split_dir, backbone)
     alongside = CountingExtractor(backbone)
     path = generate(six_episodes(), tmp_path / "alongside", workers=2, progress=False, extractors=[alongside])

@@ -8,18 +8,21 @@ memory-mapped arrays, never written into the split itself. Like generation it is
 extractor, or with changed bytes, is refused, not used), and like it the cache reserves its
 disk blocks up front and is made by one process at a time (``storage.make_once``).
 
-An episode's features are computed from its own frames alone, one extractor call per episode:
-a frame's bytes then never depend on which episodes were computed beside it (a batch of one
-frame, which a chunk spanning episodes could leave, takes other kernels), so the cache that
-generation fills as episodes arrive, in any order (``cache_episode``), is byte for byte the
-one a second pass over the finished split makes (``compute_features``), and either finishes
-what the other began.
+An episode's features are computed from its own frames alone, one extractor call per episode,
+on one intra-op thread: a frame's bytes then never depend on which episodes were computed
+beside it (a batch of one frame, which a chunk spanning episodes could leave, takes other
+kernels) nor on the machine's core count (one thread sums in another order than two), so the
+cache that generation fills as episodes arrive, in any order (``cache_episode``), is byte for
+byte the one a second pass over the finished split makes (``compute_features``) on any
+machine, and either finishes what the other began. One thread also leaves the other cores to
+the generation workers beside it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import zlib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Protocol
 
@@ -50,6 +53,8 @@ FEATURES_DIR = "features"
 FEATURES = "features"
 INFO_FILE = "features.json"
 CACHE_DTYPE = torch.float16
+#: The intra-op threads a frozen feature is computed on (a CPU's; part of FEATURE_FORMAT).
+FEATURE_THREADS = 1
 
 
 class FeatureExtractor(Protocol):
@@ -131,11 +136,23 @@ def extraction_device(device: str | torch.device | None = None) -> torch.device:
 def cache_episode(cache: TensorDict, index: int, frames: Tensor, extractor: FeatureExtractor,
                   device: torch.device) -> int:
     """Compute and store the features of episode ``index`` from its valid ``frames``, in one
-    extractor call, marking it done last; returns its number of frames."""
-    cache[FEATURES][index, :len(frames)] = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
+    extractor call on ``FEATURE_THREADS``, marking it done last; returns its number of frames."""
+    with _threads(FEATURE_THREADS):
+        cache[FEATURES][index, :len(frames)] = extractor(frames.to(device)).to("cpu", CACHE_DTYPE)
     cache[CHECKSUM][index] = _checksum(cache[FEATURES][index])
     cache[DONE][index] = True  # last: an episode counts once all of it is on disk
     return len(frames)
+
+
+@contextlib.contextmanager
+def _threads(count: int) -> Iterator[None]:
+    """PyTorch's intra-op threads set to ``count`` meanwhile."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _fill(split: TensorDict, cache: TensorDict, extractor: FeatureExtractor, device: str | torch.device | None,

@@ -60,7 +60,8 @@ from mmlang.models.encoders.runtimes import OnnxReadOut, check_runtime, runtime_
 from mmlang.models.encoders.weights import file_identity, torchvision_state
 
 #: Bump when the way features are computed changes (stale caches are then recomputed). 2: one
-#: extractor call per episode (``mmlang.data.features``), where 1 batched several episodes.
+#: extractor call per episode, on one thread (``mmlang.data.features``), where 1 batched several
+#: episodes on the process's threads.
 FEATURE_FORMAT = 2
 POOLS = ("avg", "max", "grid")
 #: Where a run's read-out is set (named in the errors of the layout accessors).
