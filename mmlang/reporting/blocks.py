@@ -51,7 +51,7 @@ def _feature_format(run: dict[str, Any]) -> str:
     results.json named their features used format 1, several episodes per extractor call."""
     fingerprints = list((run.get("features") or {}).values())
     formats = {json.loads(f).get("format", 1) if f.startswith("{") else None for f in fingerprints} or {1}
-    return ", ".join({1: "episodes batched (format 1)", 2: "one call per episode (format 2)"}.get(f, f"format {f}")
+    return ", ".join({1: "episodes batched (format 1)", 2: "one call per episode, one thread (format 2)"}.get(f, f"format {f}")
                      for f in sorted(formats, key=str))
 
 
