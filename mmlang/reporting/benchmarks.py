@@ -62,40 +62,51 @@ def backbone_table(pinned: dict[str, Any], native: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
+def _measured(records: tuple[dict[str, Any], ...]) -> str:
+    return "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."
+
+
+def _one_row_each(header: list[str], row: Callable[[dict[str, Any]], str], records: tuple[dict[str, Any], ...],
+                  before_measured: str = "") -> str:
+    """A table with the columns ``header``, one ``row`` per record, and where they were measured."""
+    rows = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header), *map(row, records)]
+    return "\n".join(rows + ["", before_measured + _measured(records)])
+
+
 def generation_table(*records: dict[str, Any]) -> str:
     """Recording against the renderer's ceiling, one row per ``generation --record`` file (a
     frame size each)."""
-    rows = ["| size, episodes | in step: recorded frames/s | overlapped: recorded frames/s | overlapped: interactions/s "
-            "| render-only frames/s | overlapped / ceiling | in step / ceiling |", "|---|---|---|---|---|---|---|"]
-    for r in records:
-        rows.append(f"| {r['size']}, {r['episodes']} | {r['in_step_frames_per_s']:.1f} | {r['overlapped_frames_per_s']:.1f} | "
-                    f"{r['overlapped_interactions_per_s']:.2f} | {r['render_only_fps']:.1f} | "
-                    f"{100 * r['overlapped_ratio_to_ceiling']:.0f} % | {100 * r['in_step_ratio_to_ceiling']:.0f} % |")
-    return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+    return _one_row_each(
+        ["size, episodes", "in step: recorded frames/s", "overlapped: recorded frames/s", "overlapped: interactions/s",
+         "render-only frames/s", "overlapped / ceiling", "in step / ceiling"],
+        lambda r: (f"| {r['size']}, {r['episodes']} | {r['in_step_frames_per_s']:.1f} | {r['overlapped_frames_per_s']:.1f} | "
+                   f"{r['overlapped_interactions_per_s']:.2f} | {r['render_only_fps']:.1f} | "
+                   f"{100 * r['overlapped_ratio_to_ceiling']:.0f} % | {100 * r['in_step_ratio_to_ceiling']:.0f} % |"),
+        records)
 
 
 def workers_table(*records: dict[str, Any]) -> str:
     """One and two worker processes on one split, one row per ``workers --record`` file."""
-    rows = ["| size, episodes | 1 worker: episodes/s (cores busy) | 2 workers: episodes/s (cores busy) | 2 vs 1 "
-            "| 2 workers vs render-only ceiling |", "|---|---|---|---|---|"]
-    for r in records:
-        rows.append(f"| {r['size']}, {r['episodes']} | {r['episodes_per_s_1_worker']:.2f} ({r['cores_busy_1_worker']:.2f}) | "
-                    f"{r['episodes_per_s_2_worker']:.2f} ({r['cores_busy_2_worker']:.2f}) | {r['scaling']:.2f}x | "
-                    f"{r['frames_per_s_2_worker']:.0f} / {r['render_only_fps']:.0f} frames/s = "
-                    f"{100 * r['ratio_2_workers_to_ceiling']:.0f} % |")
-    return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+    return _one_row_each(
+        ["size, episodes", "1 worker: episodes/s (cores busy)", "2 workers: episodes/s (cores busy)", "2 vs 1",
+         "2 workers vs render-only ceiling"],
+        lambda r: (f"| {r['size']}, {r['episodes']} | {r['episodes_per_s_1_worker']:.2f} ({r['cores_busy_1_worker']:.2f}) | "
+                   f"{r['episodes_per_s_2_worker']:.2f} ({r['cores_busy_2_worker']:.2f}) | {r['scaling']:.2f}x | "
+                   f"{r['frames_per_s_2_worker']:.0f} / {r['render_only_fps']:.0f} frames/s = "
+                   f"{100 * r['ratio_2_workers_to_ceiling']:.0f} % |"),
+        records)
 
 
 def alongside_table(*records: dict[str, Any]) -> str:
     """A split's frozen features cached in a second pass or while it is generated, one row per
     ``alongside --record`` file."""
-    rows = ["| size, episodes | generation alone | + second pass | = two passes | features while generating | "
-            "speed-up | while generating / generation alone | same bytes |", "|---|---|---|---|---|---|---|---|"]
-    for r in records:
-        rows.append(f"| {r['size']}, {r['episodes']} | {r['generation_s']:.1f} s | {r['second_pass_s']:.1f} s | "
-                    f"{r['generation_s'] + r['second_pass_s']:.1f} s | {r['alongside_s']:.1f} s | {r['speedup']:.2f}x | "
-                    f"{r['alongside_over_generation_alone']:.2f} | {'yes' if r['same_bytes'] else 'no'} |")
-    return "\n".join(rows + ["", "Mean of two rounds. Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+    return _one_row_each(
+        ["size, episodes", "generation alone", "+ second pass", "= two passes", "features while generating", "speed-up",
+         "while generating / generation alone", "same bytes"],
+        lambda r: (f"| {r['size']}, {r['episodes']} | {r['generation_s']:.1f} s | {r['second_pass_s']:.1f} s | "
+                   f"{r['generation_s'] + r['second_pass_s']:.1f} s | {r['alongside_s']:.1f} s | {r['speedup']:.2f}x | "
+                   f"{r['alongside_over_generation_alone']:.2f} | {'yes' if r['same_bytes'] else 'no'} |"),
+        records, "Mean of two rounds. ")
 
 
 def profile_table(*records: dict[str, Any]) -> str:
@@ -105,17 +116,18 @@ def profile_table(*records: dict[str, Any]) -> str:
             "|---|" + "---|" * len(records)]
     rows += [f"| {b} | " + " | ".join(f"{r['ms/frame ' + b]:.2f}" for r in records) + " |" for b in buckets]
     rows.append("| total | " + " | ".join(f"{r['ms_per_frame']:.2f} ({r['frames_per_s']:.1f} frames/s)" for r in records) + " |")
-    return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+    return "\n".join(rows + ["", _measured(records)])
 
 
 def suite_table(*records: dict[str, Any]) -> str:
     """The test tiers' wall times, one row per ``suite --record`` file."""
-    rows = ["| tier | wall | passed | failed | skipped | deselected |", "|---|---|---|---|---|---|"]
-    for r in records:
+
+    def row(r: dict[str, Any]) -> str:
         minutes, seconds = divmod(round(r["seconds"]), 60)
-        rows.append(f"| {r['tier']} | {minutes} min {seconds:02d} s | {r.get('passed', 0)} | {r.get('failed', 0)} | "
-                    f"{r.get('skipped', 0)} | {r.get('deselected', 0)} |")
-    return "\n".join(rows + ["", "Measured at " + "; ".join(dict.fromkeys(measured_on(r) for r in records)) + "."])
+        return (f"| {r['tier']} | {minutes} min {seconds:02d} s | {r.get('passed', 0)} | {r.get('failed', 0)} | "
+                f"{r.get('skipped', 0)} | {r.get('deselected', 0)} |")
+
+    return _one_row_each(["tier", "wall", "passed", "failed", "skipped", "deselected"], row, records)
 
 
 #: The tables a document can show: ``benchmark <name>:<record>[,<record>...]``.
