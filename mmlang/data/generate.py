@@ -40,7 +40,6 @@ from mmlang.data.conditions import EpisodeSpec, plan_split, split_counts
 from mmlang.data.features import FeatureExtractor, cache_directory, cache_episode, extraction_device, open_cache
 from mmlang.data.storage import (
     META_FILE,
-    PIXELS_DROPPED_FILE,
     SPEC_FILE,
     DatasetError,
     SplitSpec,
@@ -52,6 +51,7 @@ from mmlang.data.storage import (
     load_split,
     make_once,
     open_split,
+    record_pixels_dropped,
     space_errors_explained,
     stamp_checksums,
     superseded,
@@ -162,11 +162,10 @@ def generate(spec: SplitSpec, root: str | Path, workers: int = 1, progress: bool
     extractors and are not kept, so the split takes its joints, words and features' disk only
     (``mmlang.data.pixels`` renders them back, checked against the checksums recorded here)."""
     path = spec.directory(root)
-    pixels = without_pixels is None or not extractors
-    with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate(pixels)):
+    without_pixels = without_pixels if extractors else None  # nothing else would read them
+    with space_errors_explained(path, f"split {spec.split}", spec.bytes_estimate(without_pixels is None)):
         make_once(path, (path / META_FILE).exists,
-                  lambda: _generate(spec, path, workers, progress, pool, extractors, without_pixels if not pixels else None),
-                  "generating")
+                  lambda: _generate(spec, path, workers, progress, pool, extractors, without_pixels), "generating")
     load_split(spec, root, verify=False)  # refuses a mismatching or broken one
     return path
 
@@ -194,8 +193,7 @@ def _allocate(spec: SplitSpec, path: Path, extractors: Sequence[FeatureExtractor
                 "free space, lower data.episodes or the image size")
     allocate(spec, path, pixels=without_pixels is None)
     if without_pixels is not None:
-        write_json_atomic(path / PIXELS_DROPPED_FILE, {"restore": without_pixels, "feature_caches": {
-            e.digest: e.fingerprint for e in extractors}}, sort_keys=True)
+        record_pixels_dropped(path, without_pixels, {e.digest: e.fingerprint for e in extractors})
     write_json_atomic(path / SPEC_FILE, spec.identity(), sort_keys=True)
 
 

@@ -38,9 +38,10 @@ from mmlang.data.storage import (
     load_split,
     open_split,
     pixels_dropped,
+    record_pixels_dropped,
     swap_in_next_arrays,
 )
-from mmlang.files import human_bytes, write_json_atomic
+from mmlang.files import human_bytes
 from mmlang.keys import CHECKSUM, PIXELS, PIXELS_CHECKSUM
 
 log = logging.getLogger(__name__)
@@ -102,8 +103,7 @@ def drop_pixels(spec: SplitSpec, root: str | Path, restore_command: str) -> int:
         copy = TensorDict.load_memmap(_synced(staged))
         if any(not torch.equal(copy[k], kept[k]) for k in kept.keys()):
             raise DatasetError(f"the copy of {path}'s arrays in {staged} differs from them; nothing was dropped")
-        write_json_atomic(path / PIXELS_DROPPED_FILE, {"restore": restore_command, "feature_caches": caches},
-                          sort_keys=True)
+        record_pixels_dropped(path, restore_command, caches)
         _swap(path, staged)
     log.info("dropped the pixels of %s (%s freed; feature caches kept: %s)", path, human_bytes(freed),
              ", ".join(caches.values()))

@@ -34,7 +34,7 @@ from filelock import FileLock, Timeout
 from tensordict import TensorDict
 
 from mmlang.data.conditions import TEST_SPLITS, Condition, assert_no_held_out, plan_split
-from mmlang.files import SPACE_ERRORS, DiskFullError, human_bytes, read_json, write_atomic
+from mmlang.files import SPACE_ERRORS, DiskFullError, human_bytes, read_json, write_atomic, write_json_atomic
 from mmlang.keys import (
     ATTEMPTS,
     CHECKSUM,
@@ -354,6 +354,14 @@ def open_arrays(folder: Path, keys: Iterable[str], what: str, fix: str) -> Tenso
         return td
     except Exception as error:  # noqa: BLE001  (any failure here means the files are damaged)
         raise DatasetError(f"{what} at {folder.parent} cannot be read ({error}); {fix}") from error
+
+
+def record_pixels_dropped(path: Path, restore_command: str, feature_caches: dict[str, str]) -> None:
+    """Mark the split at ``path`` as keeping everything but its pixels: ``restore_command``
+    renders them back (``require_pixels`` names it), ``feature_caches`` (digest -> fingerprint)
+    are what it is read through."""
+    write_json_atomic(Path(path) / PIXELS_DROPPED_FILE, {"restore": restore_command, "feature_caches": feature_caches},
+                      sort_keys=True)
 
 
 def pixels_dropped(path: Path) -> bool:
