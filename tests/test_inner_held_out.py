@@ -293,3 +293,70 @@ def test_two_folds_score_every_sentence_in_rounds_from_the_initial_parameters_an
     assert resumed.choices() == model.choices()  # the first round's scores travelled with the checkpoint
     for (name, a), b in zip(model.state_dict().items(), resumed.state_dict().values()):
         assert torch.equal(a, b), name
+
+
+VETO = "arch=slots_inner_covering_restart_veto_attention"
+
+
+def test_the_validation_veto_keeps_a_slot_from_a_route_that_cannot_name_trained_combinations() -> None:
+    """V1-C1-O9-notX-A4, seed 2: the held-out sentences preferred the joints for the object, whose
+    validation words the joints could not name; the veto keeps vision there and the joints for an
+    action they name as well as vision does."""
+    model = build(VETO).train()
+    assert model.validation_margin == pytest.approx(0.6931)
+    names = model.route_names()
+    held_out = {"action": {"vision+joints": -0.9, "joints": -0.2, "vision": -0.9},
+                "colour": {"vision+joints": -0.2, "joints": -1.1, "vision": -0.2},
+                "object": {"vision+joints": -1.3, "joints": -1.0, "vision": -1.3}}
+    validation = {"action": {"vision+joints": -0.05, "joints": -0.1, "vision": -0.05},
+                  "colour": {"vision+joints": -0.01, "joints": -2.0, "vision": -0.01},
+                  "object": {"vision+joints": -0.1, "joints": -1.5, "vision": -0.02}}
+
+    def choose(margin: float | None) -> dict[str, str]:
+        model.validation_margin = margin
+        for scores, frames, per_frame in ((model._scores, model._frames, held_out),
+                                          (model._val_scores, model._val_frames, validation)):
+            frames[:] = 10.0
+            scores[:] = torch.tensor([[10.0 * per_frame[slot][n] for n in names] for slot in SLOTS])
+        model.choose_routes()
+        return {slot: names[int(model.kept[k])] for k, slot in enumerate(SLOTS)}
+
+    assert choose(None) == {"action": "joints", "colour": "vision+joints", "object": "joints"}
+    assert choose(0.6931) == {"action": "joints", "colour": "vision+joints", "object": "vision+joints"}
+    assert model.choices()["validation_scores"]["object"]["joints"] == pytest.approx(-1.5)
+    assert choose(0.0) == {"action": "vision+joints", "colour": "vision+joints", "object": "vision"}
+    assert model._val_frames.sum() == 0 and model._val_scores.abs().sum() == 0  # ready for another fit
+    model._frames[:] = 10.0
+    with pytest.raises(RuntimeError, match="run validation in that epoch"):
+        model.validation_margin = 0.5
+        model.choose_routes()
+    with pytest.raises(InstantiationException, match="validation_margin=-1.0"):
+        build(VETO, "model.validation_margin=-1.0")
+
+
+class SyntheticWithValidation(SyntheticSentences):
+    """The synthetic episodes, validated on themselves (trained combinations, as the study's val)."""
+
+    def val_dataloader(self) -> DataLoader:
+        return DataLoader(self.dataset("val"), batch_size=8, collate_fn=collate_trimmed)
+
+
+@pytest.mark.long
+def test_a_veto_that_vetoes_nothing_trains_the_same_network_as_no_veto(tmp_path: Path) -> None:
+    """The validation episodes are scored in eval mode and draw nothing: where the veto leaves
+    every route, the network is bit for bit the one without it, and its evidence is recorded."""
+    fitted = {}
+    for margin in ("null", "1.0e9"):
+        L.seed_everything(0)
+        model = build(VETO, "model.scheduler=null", "model.route_fraction=0.5",
+                      f"model.validation_margin={margin}").train()
+        trainer = L.Trainer(max_epochs=4, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                            enable_model_summary=False, default_root_dir=tmp_path / margin)
+        trainer.fit(model, datamodule=SyntheticWithValidation(model, repeats=2))
+        fitted[margin] = model
+    assert "validation_scores" not in fitted["null"].choices()
+    evidence = fitted["1.0e9"].choices()["validation_scores"]
+    assert set(evidence) == set(SLOTS) and all(v < 0 for slot in evidence.values() for v in slot.values())
+    assert fitted["1.0e9"].choices()["routes"] == fitted["null"].choices()["routes"]
+    for (name, a), b in zip(fitted["null"].state_dict().items(), fitted["1.0e9"].state_dict().values()):
+        assert torch.equal(a, b), name

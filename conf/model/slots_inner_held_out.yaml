@@ -13,7 +13,11 @@ penalty_weight: 0          # nothing to charge
 route_fraction: 0.5        # of trainer.max_epochs (rounded up): routes are chosen, then kept
 held_out_fraction: 0.25    # of the training set's distinct sentences, each word still heard in the others
 seed: null                 # null: torch.initial_seed() (set by seed_everything), as the curriculum
+validation_margin: null    # null: no validation veto (nats per word frame otherwise)
 # With restart (false unless set, as arch=slots_inner_held_out_restart_attention does), it trains
 # again from its initial parameters once the routes are chosen; with cover_words (false unless
 # set, as arch=slots_inner_covering_attention does), the held-out sentences say as many words of
 # each slot as they can.
+# With validation_margin (as arch=slots_inner_covering_restart_veto_attention sets), a slot keeps
+# only a route that names the validation episodes' words within that many nats per word frame of
+# its best route there.

@@ -24,6 +24,13 @@ their words still heard in the others), and
   parameters and a new optimizer, each holding out one part of a partition of the training
   set's sentences (each part's words heard in the others): every training sentence is scored
   once, and the choice reads the scores of all rounds;
+- with ``validation_margin``, a route may be kept only if, in the validation set's episodes
+  (trained combinations) of the last route epoch, its slot's words are at most that many nats per
+  word frame less likely under it than under the slot's best route there: a route that cannot
+  name the combinations the network was trained on is vetoed, however its held-out sentences
+  scored (the held-out sentences are few, and on V1-C1-O9-notX-A4 one draw's object slot kept the
+  joints, which name no object of a trained combination either). Validation holds trained
+  combinations only, so the veto reads no leave-out;
 - with ``restart``, the network then starts its training again: its parameters back to their
   values at the fit's start, a new optimizer and learning-rate schedule, and the remaining epochs
   on every sentence through the kept routes. The routes are found by a first training, the
@@ -135,11 +142,14 @@ class InnerHeldOutRouting(SlotModularNetwork):
         seed: seeds the held-out draw and the routes drawn for the cores (``None``:
             ``torch.initial_seed()`` at fit start, as the curriculum's).
         restart: after the choice, train again from the fit's initial parameters (above).
+        validation_margin: ``None``, or the most nats per word frame by which a kept route may
+            name the validation episodes' words less well than the slot's best route (above).
         **slots: ``SlotModularNetwork``'s arguments, with ``gates: null`` (no learned gates).
     """
 
     def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, restart: bool = False,
-                 folds: int = 1, cover_words: bool = False, **slots: Any) -> None:
+                 folds: int = 1, cover_words: bool = False, validation_margin: float | None = None,
+                 **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
@@ -150,6 +160,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if cover_words and folds > 1:
             raise ValueError(f"cover_words=true with folds={folds}: cover_words draws the held_out_fraction's "
                              "sentences, folds > 1 partitions them instead; give one or the other")
+        if validation_margin is not None and not validation_margin >= 0:
+            raise ValueError(f"validation_margin={validation_margin}: give null (no veto) or a number of nats per word "
+                             "frame >= 0 (0 keeps only the routes that name the validation set best)")
         if self.gates is not None:
             raise ValueError("InnerHeldOutRouting chooses its routes on held-out sentences: give it gates=null "
                              "(no hard-concrete gates to learn)")
@@ -159,7 +172,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
                              f"{self.gated}")
         self.route_fraction, self.held_out_fraction, self.restart, self.folds = (route_fraction, held_out_fraction,
                                                                                 restart, folds)
-        self.cover_words = cover_words
+        self.cover_words, self.validation_margin = cover_words, validation_margin
         #: With ``restart``: the parameters at the fit's start, kept (and checkpointed) until the restart.
         self._initial: dict[str, Tensor] | None = None
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
@@ -176,8 +189,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
         #: Summed log-likelihood of each slot's words under each route ``[slots, routes]``, and their frames.
         self._scores = torch.zeros(len(SLOTS), len(routes), dtype=torch.float64)
         self._frames = torch.zeros(len(SLOTS), dtype=torch.float64)
+        #: The same of the validation episodes (with ``validation_margin``).
+        self._val_scores, self._val_frames = torch.zeros_like(self._scores), torch.zeros_like(self._frames)
         #: ``{slot: {route: held-out log-likelihood per word frame}}`` of the last choice.
         self.route_scores: dict[str, dict[str, float]] = {}
+        #: ``{slot: {route: validation log-likelihood per word frame}}`` of the last choice (with ``validation_margin``).
+        self.validation_scores: dict[str, dict[str, float]] = {}
 
     # ----------------------------------------------------------------- routes
 
@@ -207,51 +224,71 @@ class InnerHeldOutRouting(SlotModularNetwork):
         return [self.route_name(route) for route in self.routes.tolist()]
 
     @torch.no_grad()
-    def score_routes(self, held: Batch) -> None:
-        """Add the held-out episodes' word log-likelihood per slot and route (teacher-forced, every
-        slot asked)."""
-        mask, words = held[MASK], held[WORD]
+    def score_routes(self, episodes: Batch, scores: Tensor | None = None, frames: Tensor | None = None) -> None:
+        """Add the episodes' word log-likelihood per slot and route (teacher-forced, every slot
+        asked) to ``scores`` ``[slots, routes]`` and their word frames to ``frames`` ``[slots]``
+        (the held-out sentences' by default)."""
+        scores, frames = (self._scores, self._frames) if scores is None else (scores, frames)
+        mask, words = episodes[MASK], episodes[WORD]
         slot_of = self.slot_of_word[words]
         for r, route in enumerate(self.routes):
             self._episode_gates = route.expand(mask.shape[0], len(SLOTS), -1)
             try:
-                log_p = F.log_softmax(self(held, "teacher_forced"), dim=-1).gather(-1, words[..., None])[..., 0]
+                log_p = F.log_softmax(self(episodes, "teacher_forced"), dim=-1).gather(-1, words[..., None])[..., 0]
             finally:
                 self._episode_gates = None
             for k in range(len(SLOTS)):
-                frames = mask & (slot_of == k)
-                self._scores[k, r] += float(log_p[frames].double().sum())
+                said = mask & (slot_of == k)
+                scores[k, r] += float(log_p[said].double().sum())
                 if r == 0:
-                    self._frames[k] += float(frames.sum())
+                    frames[k] += float(said.sum())
 
     def choose_routes(self) -> None:
-        """Each slot keeps the route its words are most likely under (the widest on a tie); a slot
-        whose words no held-out episode said keeps every modality."""
+        """Each slot keeps the route its words are most likely under on the held-out sentences (the
+        widest on a tie), among the routes the validation veto leaves (``validation_margin``); a
+        slot whose words no held-out episode said keeps every modality."""
         reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
-        scores, frames = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (self._scores, self._frames))
+        scores, frames, val_scores, val_frames = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (
+            self._scores, self._frames, self._val_scores, self._val_frames))
         names = self.route_names()
-        self.route_scores = {}
+        self.route_scores, self.validation_scores = {}, {}
         for k, slot in enumerate(SLOTS):
             if frames[k] == 0:
                 log.warning("no held-out episode said a %s word in the route epochs: it keeps reading %s", slot, names[0])
                 continue
             mean = scores[k] / frames[k]
             self.route_scores[slot] = dict(zip(names, mean.tolist()))
-            self.kept[k] = int(mean.argmax())  # the first maximum: routes are widest first
+            allowed = torch.ones(len(names), dtype=torch.bool)
+            if self.validation_margin is not None:
+                if val_frames[k] == 0:
+                    raise RuntimeError(f"validation_margin={self.validation_margin} vetoes routes by the validation "
+                                       f"episodes of the last route epoch, but none said a {slot} word: run "
+                                       "validation in that epoch (trainer.check_val_every_n_epoch=1, "
+                                       "limit_val_batches > 0)")
+                val_mean = val_scores[k] / val_frames[k]
+                self.validation_scores[slot] = dict(zip(names, val_mean.tolist()))
+                allowed = val_mean >= val_mean.max() - self.validation_margin
+                vetoed = [n for n, a in zip(names, allowed.tolist()) if not a]
+                if vetoed:
+                    log.info("%s: validation vetoes %s (validation log-likelihood per word frame: %s)", slot,
+                             ", ".join(vetoed), ", ".join(f"{n} {v:.3f}" for n, v in zip(names, val_mean.tolist())))
+            self.kept[k] = int(mean.masked_fill(~allowed, -math.inf).argmax())  # the first maximum: widest first
             log.info("%s keeps %s (held-out log-likelihood per word frame: %s)", slot, names[int(self.kept[k])],
                      ", ".join(f"{n} {v:.3f}" for n, v in zip(names, mean.tolist())))
-        self._scores.zero_()
-        self._frames.zero_()
+        for t in (self._scores, self._frames, self._val_scores, self._val_frames):
+            t.zero_()
 
     def choices(self) -> dict[str, Any]:
-        """Each slot's route, the held-out sentences, and each route's held-out log-likelihood per
-        word frame (the choice's evidence, from the fit that chose it)."""
+        """Each slot's route, the held-out sentences, and each route's held-out (and, with the
+        veto, validation) log-likelihood per word frame (the choice's evidence, from the fit that
+        chose it)."""
         def said(sentences: set[tuple[int, ...]]) -> list[str]:
             return [" ".join(VOCABULARY[w] for w in s if w >= 0) for s in sorted(sentences)]
 
         folds = {"held_out_folds": [said(part) for part in self.held_out_sets]} if self.folds > 1 else {}
         return {"routes": {slot: self.route_name(gates) for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
-                "held_out": said(set().union(*self.held_out_sets)), **folds, "route_scores": self.route_scores}
+                "held_out": said(set().union(*self.held_out_sets)), **folds, "route_scores": self.route_scores,
+                **({"validation_scores": self.validation_scores} if self.validation_margin is not None else {})}
 
     # ----------------------------------------------------------------- training
 
@@ -322,6 +359,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
         finally:
             self._episode_gates = None
 
+    def validation_step(self, batch: Batch, batch_idx: int) -> None:
+        super().validation_step(batch, batch_idx)
+        last_route_epoch = self.current_epoch == self.route_epochs - 1
+        if self.validation_margin is not None and last_route_epoch and not self.trainer.sanity_checking:
+            self.score_routes(batch, self._val_scores, self._val_frames)  # in eval mode: no random draw
+
     def on_train_epoch_end(self) -> None:
         if self.current_epoch == self.route_epochs - 1:
             self.choose_routes()
@@ -332,7 +375,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
         checkpoint["inner_held_out"] = {**self.draws.state_dict(),
                                         "held_out_sets": [sorted(part) for part in self.held_out_sets],
                                         "route_scores": self.route_scores, "initial": self._initial,
-                                        "scores": self._scores.clone(), "frames": self._frames.clone()}
+                                        "scores": self._scores.clone(), "frames": self._frames.clone(),
+                                        "val_scores": self._val_scores.clone(), "val_frames": self._val_frames.clone(),
+                                        "validation_scores": self.validation_scores}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
@@ -342,6 +387,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
             self.held_out_sets = [{tuple(s) for s in part} for part in state["held_out_sets"]]
             self.route_scores, self._initial = state["route_scores"], state["initial"]
             self._scores, self._frames = state["scores"].clone(), state["frames"].clone()
+            if "val_scores" in state:
+                self._val_scores, self._val_frames = state["val_scores"].clone(), state["val_frames"].clone()
+                self.validation_scores = state["validation_scores"]
 
 
 def _episodes(batch: Batch, index: Tensor) -> Batch:
