@@ -101,6 +101,20 @@ def test_study_scale_grid_is_experiment_study_on_each_condition(experiment: str)
     assert study.hydra.sweep.subdir == f"{experiment}/seed_2"
 
 
+def test_the_rerun_grid_is_the_small_grid_in_folders_of_its_own() -> None:
+    """grid=small_rerun trains grid=small's 90 runs with grid=small's config (so on its datasets)
+    and publishes them beside, not over, the committed runs it replicates."""
+    rerun = composed("grid=small_rerun", "experiment=grid/v1_c1_o4_a4", "seed=2", hydra=True)
+    small = composed("grid=small", "experiment=grid/v1_c1_o4_a4", "seed=2", hydra=True)
+    assert unresolved(rerun, "grid") == unresolved(small, "grid")
+    assert {k: v for k, v in rerun.grid.items() if k != "results_dir"} == {k: v for k, v in small.grid.items()
+                                                                            if k != "results_dir"}
+    assert rerun.grid.results_dir == str(ROOT / "experiments/reruns/small_grid") and rerun.grid.run == "v1_c1_o4_a4/seed_2"
+    assert rerun.hydra.sweep.dir == str(ROOT / "outputs/grid/small_rerun") != small.hydra.sweep.dir
+    assert swept_jobs("grid=small_rerun") == [[f"experiment=grid/{e}", f"seed={s}", "grid=small_rerun"]
+                                              for e in GRID_EXPERIMENTS for s in range(3)]
+
+
 def test_the_large_scale_grid_runs_the_differing_findings_at_the_study_s_episode_counts() -> None:
     """grid=large is grid=small but for the scale (the study's 5000/2500 episodes, 1000 per test
     set, the same frames and read-out) and its nine experiments; the learning curve is grid=large
