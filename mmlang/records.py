@@ -35,7 +35,7 @@ REPEAT_KEYS = ("seed", "experiment_name", "paths", "ckpt_path", "logger", "data.
 ADDED_KEYS: dict[str, Any] = {"data.max_frames": 40, "model.core.dropout": 0.0,
                              "model.encoders.vision.backbone.crop": None, "data.renderer": None,
                              "data.train_first": None, "data.test_seed": None, "data.more_test_seeds": [],
-                             "data.keep_pixels": True, "model.modality_dropout": None, "model.validation_margin": None,
+                             "data.keep_pixels": True, "model.modality_dropout": None,
                              "model.encoders.vision.backbone.runtime": "eager",
                              "leave_out": {"name": STUDY, **GRID_LEAVE_OUTS[STUDY]}}
 #: Config values renamed after runs were recorded (key -> {old value: new value}): a record with
