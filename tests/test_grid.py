@@ -27,6 +27,7 @@ from mmlang.records import differing_keys
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.repeats import Spread, welch
+from mmlang.reporting.replication import build_replication
 from mmlang.reporting.scales import build_scale_comparison, fit_gap
 from mmlang.reporting.study_table import MISSING, build_table
 from mmlang.reporting.variance import build_variance_study
@@ -512,3 +513,38 @@ def test_the_variance_study_tells_the_test_draw_s_share_from_the_seeds(tmp_path:
     (tmp_path / "data_2" / "seed_2" / "results.json").unlink()
     with pytest.raises(ValueError, match=r"missing \(data seed, training seed\): \[\(2, 2\)\]"):
         build_variance_study([tmp_path])
+
+
+def test_a_rerun_grid_is_set_beside_the_runs_it_repeats_condition_and_verdict(tmp_path: Path) -> None:
+    """Fabricated runs of two conditions differing in one knob: the rerun's O9-notX seeds fall to
+    the O4 level, so the original's 'as the study' verdict becomes 'undecided' there; a rerun of
+    another config is refused, and so is a rerun folder with no finished run."""
+    original, rerun = tmp_path / "small", tmp_path / "rerun"
+    for seed, noise in enumerate((0.0, 0.01, -0.01)):
+        fabricate_run(original, "v1_c6_o4_a4", seed, 0.50 + noise)
+        fabricate_run(original, "v1_c6_o9_notx_a4", seed, 0.80 + noise)
+        fabricate_run(rerun, "v1_c6_o4_a4", seed, 0.52 + noise)
+        fabricate_run(rerun, "v1_c6_o9_notx_a4", seed, 0.52 - noise)
+    fabricate_run(original, "v1_c1_o4_a4", 0, 0.0)  # a cell the rerun has not made: not shown
+    replication = build_replication([original], [rerun])
+    assert replication.keys == [("v1_c6_o4_a4", True), ("v1_c6_o9_notx_a4", True)]
+    text = replication.markdown()
+    before, after = (replication.original.spread("v1_c6_o4_a4", True, "test_generalization_{v}"),
+                     replication.rerun.spread("v1_c6_o4_a4", True, "test_generalization_{v}"))
+    diff, p = welch(after, before)
+    row = next(line for line in text.splitlines() if line.startswith("| V1 C6 O4 A4 |"))
+    assert row.startswith("| V1 C6 O4 A4 | 3/3 |") and f"| {before.percent()} | {after.percent()} | {100 * diff:+.1f} (p = {p:.3f}) |" in row
+    (original_pair, rerun_pair), = [(o, r) for o, r in replication.pairs() if "(O4 -> O9-notX)" in r.finding.title]
+    assert original_pair.verdict == findings.AGREES and rerun_pair.verdict == findings.UNDECIDED
+    judged = next(line for line in text.splitlines() if "(O4 -> O9-notX)" in line)
+    assert ", as the study | +0.0 (p = " in judged and judged.endswith("), undecided | no |")
+    assert "Pairs the rerun tests: 1; with the same verdict in both: 0." in text
+    assert "Committed runs: measured 7 runs · provenance not recorded" in text
+    assert all(p.is_file() for p in replication.write(tmp_path / "table"))
+    other = tmp_path / "other"
+    fabricate_run(other, "v1_c6_o4_a4", 0, 0.5, "trainer.max_epochs=3")
+    with pytest.raises(ValueError, match="does not repeat .* differ in \\['trainer.max_epochs'\\]"):
+        build_replication([original], [other])
+    (tmp_path / "started").mkdir()  # a rerun folder before its first run finishes
+    with pytest.raises(FileNotFoundError, match="no results.json under .*started"):
+        build_replication([original], [tmp_path / "started"])

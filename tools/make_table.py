@@ -63,6 +63,13 @@ study's spreads beside them:
     python tools/make_table.py experiments/results/small --leave-outs experiments/results/small_leave_outs \
         --draws experiments/results/small_data_seeds --out experiments/tables/small_leave_outs
 
+A grid made again (grid=small_rerun, mmlang.reporting.replication: per condition both runs' validation
+and generalization with Welch tests, each finding pair's verdict in both), its runs as RUNS (the
+study table and findings of the rerun are written too) beside the committed runs they repeat:
+
+    python tools/make_table.py experiments/reruns/small_grid --replicates experiments/results/small \
+        --out experiments/tables/small_rerun
+
 Where a test accuracy's spread comes from (mmlang.reporting.variance: test draw, training seed,
 data seed), from grid=data_seeds's runs:
 
@@ -78,6 +85,7 @@ from mmlang.reporting.architecture_table import build_architecture_table
 from mmlang.reporting import findings
 from mmlang.reporting.learning_curve import build_learning_curve
 from mmlang.reporting.leave_outs import build_leave_out_study
+from mmlang.reporting.replication import build_replication
 from mmlang.reporting.routing import build_dev_routing_table
 from mmlang.reporting.scales import build_scale_comparison
 from mmlang.reporting.study_table import build_table
@@ -96,6 +104,8 @@ def main() -> None:
                         help="with --architectures: the tuning trials' runs (conf/comparison/tuning.yaml)")
     parser.add_argument("--beside", nargs="+", metavar="FOLDER",
                         help="a smaller scale's runs of the same conditions: add the two scales side by side")
+    parser.add_argument("--replicates", nargs="+", metavar="FOLDER",
+                        help="the committed runs RUNS repeat with the same config: add the replication beside them")
     parser.add_argument("--leave-outs", nargs="+", metavar="FOLDER",
                         help="grid=leave_outs's runs: the grid judged across leave-outs, RUNS being the study's")
     parser.add_argument("--draws", nargs="+", metavar="FOLDER",
@@ -118,6 +128,9 @@ def main() -> None:
         parser.error("--beside compares two study tables; --learning-curve, --variance and --architectures are other reports")
     if args.beside and args.metric != "sentence_acc":
         parser.error(f"--beside compares sentence accuracy (its findings are claims about it), not --metric {args.metric}")
+    if args.replicates and (args.beside or args.learning_curve or args.variance or args.architectures or args.leave_outs
+                            or args.dev_tuning or args.dev_routing or args.across_leave_outs or args.metric != "sentence_acc"):
+        parser.error("--replicates compares two study tables by sentence accuracy; drop the other report options")
     if args.tuning and not args.architectures:
         parser.error("--tuning needs --architectures: a trial is judged beside its architecture's default run")
     if args.draws and not args.leave_outs:
@@ -159,6 +172,10 @@ def main() -> None:
         scales = build_scale_comparison(args.beside, table)
         print(scales.markdown())
         print("scales -> " + ", ".join(map(str, scales.write(args.out))))
+    if args.replicates:
+        replication = build_replication(args.replicates, args.runs)
+        print(replication.markdown())
+        print("replication -> " + ", ".join(map(str, replication.write(args.out))))
     written = table.write(args.out)
     if args.metric == "sentence_acc":  # the findings are claims about sentence accuracy
         written.append(findings.write(table, args.out))

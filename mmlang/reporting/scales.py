@@ -42,12 +42,14 @@ def fit_gap(table: StudyTable, condition: str, joints: bool) -> Spread | None:
     return Spread.of([t - v for t, v in zip(train.values, val.values)])
 
 
-def _test(after: Spread | None, before: Spread | None) -> str:
+def welch_text(after: Spread | None, before: Spread | None) -> str:
+    """``after - before`` in points with Welch's p, ``n/a`` where either is missing or too small."""
     test = welch(after, before) if after and before else None
     return "n/a" if test is None else f"{100 * test[0]:+.1f} ({p_text(test[1])})"
 
 
-def _verdict(pair: findings.Pair | None) -> str:
+def verdict_text(pair: findings.Pair | None) -> str:
+    """A finding pair's difference, p and verdict, ``not testable`` without the pair."""
     if pair is None:
         return "not testable"
     if pair.test is None:
@@ -92,9 +94,9 @@ class ScaleComparison(TableAndFigure):
                 spreads = [t.spread(condition, joints, set_name) for t in (self.smaller, self.larger)]
                 row += [s.percent() if s else "missing" for s in spreads]
                 if set_name == GENERALIZATION:
-                    row.append(_test(spreads[1], spreads[0]))
+                    row.append(welch_text(spreads[1], spreads[0]))
             gaps = [fit_gap(t, condition, joints) for t in (self.smaller, self.larger)]
-            row += [g.percent() if g else "missing" for g in gaps] + [_test(gaps[1], gaps[0])]
+            row += [g.percent() if g else "missing" for g in gaps] + [welch_text(gaps[1], gaps[0])]
             lines.append("| " + " | ".join(row) + " |")
         lines += ["", f"Free-running sentence accuracy (%), mean ± std over seeds (seeds: {small}/{large}); each "
                       "condition on its own visibility's generalization set. Set sizes: "
@@ -120,7 +122,7 @@ class ScaleComparison(TableAndFigure):
         for pair in findings.judge(self.larger):
             before = small_pairs.get((pair.finding, pair.before, pair.after))
             lines.append(f"| {pair.finding.title} | {cell_label(*pair.before)} | {cell_label(*pair.after)} | "
-                         f"{_verdict(before)} | {_verdict(pair)} |")
+                         f"{verdict_text(before)} | {verdict_text(pair)} |")
         if len(lines) == 2:
             lines.append("| (no pair of conditions differing in one knob has runs at the larger scale yet) | | | | |")
         return "\n".join(lines)
