@@ -8,47 +8,38 @@ the provenance lines say). One rule throughout: Welch's two-sided t-test over se
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from mmlang.data.conditions import condition_label
-from mmlang.provenance import Commits
 from mmlang.records import differing_keys, load_runs, result_files
-from mmlang.reporting import findings
 from mmlang.reporting.repeats import SIGNIFICANCE
-from mmlang.reporting.report import TableAndFigure
 from mmlang.reporting.scales import VAL, verdict_text, welch_text
-from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, StudyTable, cell_label, study_order, table_of
-from mmlang.visualize import BarSeries, grouped_accuracy_bars
+from mmlang.reporting.side_by_side import SideBySide
+from mmlang.reporting.study_table import CONDITION_KEYS, GENERALIZATION, StudyTable, cell_label, table_of
 
 ORIGINAL, RERUN = "committed runs", "rerun"
 
 
 @dataclass(frozen=True)
-class Replication(TableAndFigure):
-    """The cells of ``rerun`` (every one it has) beside the same cells of ``original``."""
+class Replication(SideBySide):
+    """The cells of the rerun (``second``, every one it has) beside the same cells of the runs it
+    repeats (``first``)."""
 
     table_file: ClassVar[str] = "replication.md"
     figure_file: ClassVar[str] = "replication.png"
 
-    original: StudyTable
-    rerun: StudyTable
+    @property
+    def original(self) -> StudyTable:
+        return self.first
 
     @property
-    def commits(self) -> Commits:
-        return self.original.commits + self.rerun.commits
+    def rerun(self) -> StudyTable:
+        return self.second
 
-    @property
-    def keys(self) -> list[tuple[str, bool]]:
-        return sorted(self.rerun.cells, key=study_order)
-
-    def pairs(self) -> list[tuple[findings.Pair | None, findings.Pair]]:
-        """Each pair the rerun tests, with the original's judgement of it (None if it has none)."""
-        original = {(p.finding, p.before, p.after): p for p in findings.judge(self.original)}
-        return [(original.get((p.finding, p.before, p.after)), p) for p in findings.judge(self.rerun)]
+    def names(self) -> tuple[str, str]:
+        return ORIGINAL, RERUN
 
     def markdown(self) -> str:
         header = ["condition", "seeds", f"val {ORIGINAL}", f"val {RERUN}", "Δ val (Welch)",
@@ -81,16 +72,6 @@ class Replication(TableAndFigure):
             lines.append("| (no pair of conditions differing in one knob has rerun runs yet) | | | | | |")
         lines += ["", f"Pairs the rerun tests: {len(pairs)}; with the same verdict in both: {same}."]
         return "\n".join(lines)
-
-    def plot(self, path: str | Path) -> Path:
-        series = {}
-        for name, table in ((ORIGINAL, self.original), (RERUN, self.rerun)):
-            spreads = [table.spread(c, j, GENERALIZATION) for c, j in self.keys]
-            series[name] = BarSeries([s.mean if s else math.nan for s in spreads],
-                                     [s.percent() if s else "missing" for s in spreads],
-                                     [0.0 if s is None or math.isnan(s.std) else s.std for s in spreads])
-        labels = ["{} {}\n{}".format(*condition_label(c).split(" ", 2)) + ("" if j else "\nno joints") for c, j in self.keys]
-        return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
 
 
 def build_replication(original: Iterable[str | Path], rerun: Iterable[str | Path]) -> Replication:

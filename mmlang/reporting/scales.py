@@ -8,19 +8,15 @@ throughout: Welch's two-sided t-test over seeds (``repeats.SIGNIFICANCE``), as
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-from mmlang.data.conditions import condition_label
-from mmlang.provenance import Commits
 from mmlang.reporting import findings
 from mmlang.reporting.repeats import SIGNIFICANCE, Spread, p_text, welch
-from mmlang.reporting.report import TableAndFigure
-from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, cell_label, study_order, visibility
-from mmlang.visualize import BarSeries, grouped_accuracy_bars
+from mmlang.reporting.side_by_side import SideBySide
+from mmlang.reporting.study_table import GENERALIZATION, StudyTable, build_table, cell_label, visibility
 
 TRAIN, VAL = "train_final", "val_final"
 
@@ -58,29 +54,26 @@ def verdict_text(pair: findings.Pair | None) -> str:
 
 
 @dataclass(frozen=True)
-class ScaleComparison(TableAndFigure):
-    """The conditions of ``larger`` (every one it has), beside the same conditions in ``smaller``."""
+class ScaleComparison(SideBySide):
+    """The conditions of the larger scale (``second``, every one it has), beside the same
+    conditions at the smaller (``first``)."""
 
     table_file: ClassVar[str] = "scales.md"
     figure_file: ClassVar[str] = "scales.png"
 
-    smaller: StudyTable
-    larger: StudyTable
+    @property
+    def smaller(self) -> StudyTable:
+        return self.first
 
     @property
-    def commits(self) -> Commits:
-        return self.smaller.commits + self.larger.commits
+    def larger(self) -> StudyTable:
+        return self.second
 
-    @property
-    def keys(self) -> list[tuple[str, bool]]:
-        """(condition, joints) of the larger scale, with joints first, in the study's order."""
-        return sorted(self.larger.cells, key=study_order)
-
-    def _names(self) -> tuple[str, str]:
+    def names(self) -> tuple[str, str]:
         return f"{training_episodes(self.smaller)} episodes", f"{training_episodes(self.larger)} episodes"
 
     def markdown(self) -> str:
-        small, large = self._names()
+        small, large = self.names()
         header = ["condition", "seeds", f"train {small}", f"train {large}", f"val {small}", f"val {large}",
                   f"generalization {small}", f"generalization {large}", "Δ generalization (Welch)",
                   f"fit gap {small}", f"fit gap {large}", "Δ fit gap (Welch)"]
@@ -115,28 +108,16 @@ class ScaleComparison(TableAndFigure):
 
     def _findings_markdown(self) -> str:
         """Every pair the larger scale tests, with its verdict at both scales."""
-        small_pairs = {(p.finding, p.before, p.after): p for p in findings.judge(self.smaller)}
-        small, large = self._names()
+        small, large = self.names()
         lines = [f"| finding | before | after | {small}: Δ (Welch), verdict | {large}: Δ (Welch), verdict |",
                  "|---|---|---|---|---|"]
-        for pair in findings.judge(self.larger):
-            before = small_pairs.get((pair.finding, pair.before, pair.after))
+        for before, pair in self.pairs():
             lines.append(f"| {pair.finding.title} | {cell_label(*pair.before)} | {cell_label(*pair.after)} | "
                          f"{verdict_text(before)} | {verdict_text(pair)} |")
         if len(lines) == 2:
             lines.append("| (no pair of conditions differing in one knob has runs at the larger scale yet) | | | | |")
         return "\n".join(lines)
 
-    def plot(self, path: str | Path) -> Path:
-        small, large = self._names()
-        series = {}
-        for name, table in ((small, self.smaller), (large, self.larger)):
-            spreads = [table.spread(c, j, GENERALIZATION) for c, j in self.keys]
-            series[name] = BarSeries([s.mean if s else math.nan for s in spreads],
-                                     [s.percent() if s else "missing" for s in spreads],
-                                     [0.0 if s is None or math.isnan(s.std) else s.std for s in spreads])
-        labels = ["{} {}\n{}".format(*condition_label(c).split(" ", 2)) + ("" if j else "\nno joints") for c, j in self.keys]
-        return grouped_accuracy_bars(path, labels, series, "generalization sentence accuracy (mean ± std)")
 
 
 def build_scale_comparison(smaller: Iterable[str | Path], larger: Iterable[str | Path] | StudyTable) -> ScaleComparison:
