@@ -157,7 +157,8 @@ def test_width_cost_charges_each_gate_by_its_modality_s_width() -> None:
 @pytest.mark.long
 @pytest.mark.parametrize("name", [n for n in ARCHITECTURES if n.startswith("arch=") and n != "arch=lstm"])
 def test_every_architecture_trains_and_evaluates_through_train_py(name: str, tmp_path: Path, data_dir: Path) -> None:
-    epochs = 3 if name == "arch=slots_inner_two_folds_attention" else 2  # two rounds of route epochs, then training
+    # two rounds of route epochs, then training; route epochs, training, the fit check, training again
+    epochs = {"arch=slots_inner_two_folds_attention": 3, "arch=slots_inner_covering_restart_refit_attention": 4}.get(name, 2)
     cfg = compose_run(tmp_path, data_dir, "experiment=tiny", *ARCHITECTURES[name], f"trainer.max_epochs={epochs}")
     metrics = run(cfg)
     results = json.loads((tmp_path / "results.json").read_text())

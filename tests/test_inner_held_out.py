@@ -360,3 +360,92 @@ def test_a_veto_that_vetoes_nothing_trains_the_same_network_as_no_veto(tmp_path:
     assert fitted["1.0e9"].choices()["routes"] == fitted["null"].choices()["routes"]
     for (name, a), b in zip(fitted["null"].state_dict().items(), fitted["1.0e9"].state_dict().values()):
         assert torch.equal(a, b), name
+
+
+REFIT = "arch=slots_inner_covering_restart_refit_attention"
+
+
+def test_a_slot_that_does_not_fit_its_training_words_reads_its_next_route() -> None:
+    """V1-C1-O9-notX-A4, seed 2: through the joints the object slot named too few of its own
+    training words; the fit check gives it the next route by the held-out sentences (the widest
+    on a tie), keeps the slots that fit, and records both."""
+    model = build(REFIT).train()
+    assert (model.refit_below, model.refit_after) == (0.8, 0.5)
+    names = model.route_names()
+    model.route_scores = {"action": {"vision+joints": -0.9, "joints": -0.2, "vision": -0.9},
+                          "colour": {"vision+joints": -0.2, "joints": -1.1, "vision": -0.2},
+                          "object": {"vision+joints": -1.3, "joints": -1.0, "vision": -1.3}}
+    model.kept[:] = torch.tensor([names.index("joints"), names.index("vision+joints"), names.index("joints")])
+    model._fit_said[:] = 100.0
+    model._fit_named[:] = torch.tensor([100.0, 97.0, 60.0])
+    model.check_fit()
+    assert {slot: names[int(model.kept[k])] for k, slot in enumerate(SLOTS)} == \
+        {"action": "joints", "colour": "vision+joints", "object": "vision+joints"}
+    assert model.refitted == {"object": ["joints", "vision+joints"]}
+    assert model.choices()["fit"] == pytest.approx({"action": 1.0, "colour": 0.97, "object": 0.6})
+    assert model._fit_said.sum() == 0 and bool(model.vetoed[2, names.index("joints")])
+    with pytest.raises(InstantiationException, match="needs an accuracy in"):
+        build(REFIT, "model.restart=false")
+
+
+def fitted_synthetic(root: Path, epochs: int, *overrides: str, callbacks: tuple[L.Callback, ...] = ()
+                     ) -> InnerHeldOutRouting:
+    L.seed_everything(0)
+    model = build(REFIT, "model.scheduler=null", *overrides).train()
+    fit_synthetic(model, root, epochs, *callbacks)
+    return model
+
+
+@pytest.mark.long
+def test_the_fit_check_starts_a_slot_that_does_not_fit_again_and_changes_nothing_where_all_fit(tmp_path: Path) -> None:
+    """Over 20 epochs (routes chosen after 4, the check after 8 more): with a bound no slot misses
+    the network is bit for bit the one without the check. Over 12 (3 route epochs, the check at
+    the end of epoch 7) with a bound every slot misses, each gives up its route and epoch 8 starts
+    from the initial parameters with a new optimizer."""
+    schedule = ("model.route_fraction=0.2", "model.refit_after=0.5")
+    plain = fitted_synthetic(tmp_path / "plain", 20, *schedule, "model.refit_below=null")
+    fitting = fitted_synthetic(tmp_path / "fitting", 20, *schedule, "model.refit_below=1.0e-9")
+    assert fitting.check_epoch == 11 and fitting.refitted == {} and min(fitting.fit.values()) > 0
+    for (name, a), b in zip(plain.state_dict().items(), fitting.state_dict().values()):
+        assert torch.equal(a, b), name
+    record = RecordEpochStart(8)
+    model = fitted_synthetic(tmp_path / "refit", 12, "model.route_fraction=0.25", "model.refit_after=0.5",
+                             "model.refit_below=1.0", callbacks=(record,))
+    assert model.check_epoch == 7 and model.refitted
+    assert set(model.refitted) == {s for s in SLOTS if model.fit[s] < 1.0}
+    for slot, (old, new) in model.refitted.items():
+        assert old != new and model.choices()["routes"][slot] == new
+    assert record.same_as_initial and record.new_optimizer
+
+
+@pytest.mark.long
+def test_a_run_resumed_after_its_fit_check_ends_where_an_uninterrupted_one_does(tmp_path: Path) -> None:
+    """The check's verdict, the vetoed routes and the initial parameters travel with the
+    checkpoint of the check's epoch: resumed from it, the refit starts as it would have."""
+    schedule = ("model.route_fraction=0.25", "model.refit_after=0.5", "model.refit_below=1.0")
+    every_epoch = ModelCheckpoint(dirpath=tmp_path / "whole", filename="{epoch}", save_top_k=-1)
+    whole = fitted_synthetic(tmp_path, 12, *schedule, callbacks=(every_epoch, RandomStateResume()))
+    assert whole.refitted
+    L.seed_everything(1)  # the resumed run's states come from the checkpoint, not from here
+    resumed = build(REFIT, "model.scheduler=null", *schedule).train()
+    fit_synthetic(resumed, tmp_path, 12, RandomStateResume(), ckpt_path=tmp_path / "whole" / "epoch=7.ckpt")
+    assert resumed.choices() == whole.choices()
+    for (name, a), b in zip(whole.state_dict().items(), resumed.state_dict().values()):
+        assert torch.equal(a, b), name
+
+
+class RecordEpochStart(L.Callback):
+    """Whether the first step of ``epoch`` starts from the fit's initial parameters with a new optimizer."""
+
+    def __init__(self, epoch: int) -> None:
+        self.epoch, self.initial, self.optimizer = epoch, {}, None
+        self.same_as_initial = self.new_optimizer = False
+
+    def on_fit_start(self, trainer: L.Trainer, model: InnerHeldOutRouting) -> None:
+        self.initial = {n: p.detach().clone() for n, p in model.named_parameters()}
+
+    def on_train_batch_start(self, trainer: L.Trainer, model: InnerHeldOutRouting, batch: object, batch_idx: int) -> None:
+        if batch_idx == 0 and trainer.current_epoch == self.epoch:
+            self.same_as_initial = all(torch.equal(p, self.initial[n]) for n, p in model.named_parameters())
+            self.new_optimizer = trainer.optimizers[0] is not self.optimizer
+        self.optimizer = trainer.optimizers[0]

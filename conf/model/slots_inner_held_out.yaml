@@ -14,6 +14,8 @@ route_fraction: 0.5        # of trainer.max_epochs (rounded up): routes are chos
 held_out_fraction: 0.25    # of the training set's distinct sentences, each word still heard in the others
 seed: null                 # null: torch.initial_seed() (set by seed_everything), as the curriculum
 validation_margin: null    # null: no validation veto (nats per word frame otherwise)
+refit_below: null          # null: no fit check (the training accuracy a slot's words need otherwise)
+refit_after: 0.3334        # with refit_below: the share of the epochs after the restart before the check
 # With restart (false unless set, as arch=slots_inner_held_out_restart_attention does), it trains
 # again from its initial parameters once the routes are chosen; with cover_words (false unless
 # set, as arch=slots_inner_covering_attention does), the held-out sentences say as many words of
@@ -21,3 +23,6 @@ validation_margin: null    # null: no validation veto (nats per word frame other
 # With validation_margin (as arch=slots_inner_covering_restart_veto_attention sets), a slot keeps
 # only a route that names the validation episodes' words within that many nats per word frame of
 # its best route there.
+# With refit_below (as arch=slots_inner_covering_restart_refit_attention sets), a slot whose
+# training words are named less often than that after refit_after of the restarted training
+# reads its next route from a new start.

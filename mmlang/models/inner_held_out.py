@@ -31,6 +31,14 @@ their words still heard in the others), and
   scored (the held-out sentences are few, and on V1-C1-O9-notX-A4 one draw's object slot kept the
   joints, which name no object of a trained combination either). Validation holds trained
   combinations only, so the veto reads no leave-out;
+- with ``refit_below`` (and ``restart``), each slot's fit is checked once the network has trained
+  ``refit_after`` of the epochs after the restart through its kept routes: a slot that names
+  fewer than ``refit_below`` of its words in that epoch's training episodes (teacher-forced, in
+  eval mode, so nothing random is drawn) gives up its route for the next best by the held-out
+  sentences (the vetoes still holding), and the network starts again from its initial parameters
+  for the remaining epochs. A route that cannot fit the training set names nothing new either;
+  it reads only the training set. Where every slot fits, the network is bit for bit the one
+  without the check;
 - with ``restart``, the network then starts its training again: its parameters back to their
   values at the fit's start, a new optimizer and learning-rate schedule, and the remaining epochs
   on every sentence through the kept routes. The routes are found by a first training, the
@@ -144,12 +152,16 @@ class InnerHeldOutRouting(SlotModularNetwork):
         restart: after the choice, train again from the fit's initial parameters (above).
         validation_margin: ``None``, or the most nats per word frame by which a kept route may
             name the validation episodes' words less well than the slot's best route (above).
+        refit_below: ``None``, or the training accuracy a slot's words need at the fit check
+            (above; needs ``restart``).
+        refit_after: the share of the epochs after the restart (rounded up) trained before the
+            fit check.
         **slots: ``SlotModularNetwork``'s arguments, with ``gates: null`` (no learned gates).
     """
 
     def __init__(self, route_fraction: float, held_out_fraction: float, seed: int | None, restart: bool = False,
                  folds: int = 1, cover_words: bool = False, validation_margin: float | None = None,
-                 **slots: Any) -> None:
+                 refit_below: float | None = None, refit_after: float = 1 / 3, **slots: Any) -> None:
         super().__init__(**slots)
         if not 0 < route_fraction < 1 or not 0 < held_out_fraction < 1:
             raise ValueError(f"route_fraction={route_fraction}, held_out_fraction={held_out_fraction}: each must lie "
@@ -163,6 +175,10 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if validation_margin is not None and not validation_margin >= 0:
             raise ValueError(f"validation_margin={validation_margin}: give null (no veto) or a number of nats per word "
                              "frame >= 0 (0 keeps only the routes that name the validation set best)")
+        if refit_below is not None and (not 0 < refit_below <= 1 or not 0 < refit_after < 1 or not restart):
+            raise ValueError(f"refit_below={refit_below}, refit_after={refit_after}, restart={restart}: the fit check "
+                             "needs an accuracy in (0, 1], a share of the epochs after the restart strictly between "
+                             "0 and 1, and restart=true (a slot that does not fit starts the training again)")
         if self.gates is not None:
             raise ValueError("InnerHeldOutRouting chooses its routes on held-out sentences: give it gates=null "
                              "(no hard-concrete gates to learn)")
@@ -173,6 +189,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         self.route_fraction, self.held_out_fraction, self.restart, self.folds = (route_fraction, held_out_fraction,
                                                                                 restart, folds)
         self.cover_words, self.validation_margin = cover_words, validation_margin
+        self.refit_below, self.refit_after = refit_below, refit_after
         #: With ``restart``: the parameters at the fit's start, kept (and checkpointed) until the restart.
         self._initial: dict[str, Tensor] | None = None
         #: Every non-empty set of the gated encoders as 0/1 gate rows ``[routes, gated]``, widest first.
@@ -195,6 +212,15 @@ class InnerHeldOutRouting(SlotModularNetwork):
         self.route_scores: dict[str, dict[str, float]] = {}
         #: ``{slot: {route: validation log-likelihood per word frame}}`` of the last choice (with ``validation_margin``).
         self.validation_scores: dict[str, dict[str, float]] = {}
+        #: Routes a slot may no longer keep ``[slots, routes]``: vetoed by validation or by the fit check
+        #: (saved with the checkpoint's other choice state, not in the state dict).
+        self.register_buffer("vetoed", torch.zeros(len(SLOTS), len(routes), dtype=torch.bool), persistent=False)
+        #: The fit check's words named and said per slot in its epoch's training episodes.
+        self._fit_named, self._fit_said = torch.zeros_like(self._frames), torch.zeros_like(self._frames)
+        #: ``{slot: training accuracy}`` at the fit check, and ``{slot: [old route, new route]}`` it changed.
+        self.fit: dict[str, float] = {}
+        self.refitted: dict[str, list[str]] = {}
+        self.check_epoch = -1  # the fit check's epoch (-1: none)
 
     # ----------------------------------------------------------------- routes
 
@@ -252,13 +278,13 @@ class InnerHeldOutRouting(SlotModularNetwork):
             self._scores, self._frames, self._val_scores, self._val_frames))
         names = self.route_names()
         self.route_scores, self.validation_scores = {}, {}
+        self.vetoed.zero_()
         for k, slot in enumerate(SLOTS):
             if frames[k] == 0:
                 log.warning("no held-out episode said a %s word in the route epochs: it keeps reading %s", slot, names[0])
                 continue
             mean = scores[k] / frames[k]
             self.route_scores[slot] = dict(zip(names, mean.tolist()))
-            allowed = torch.ones(len(names), dtype=torch.bool)
             if self.validation_margin is not None:
                 if val_frames[k] == 0:
                     raise RuntimeError(f"validation_margin={self.validation_margin} vetoes routes by the validation "
@@ -268,15 +294,22 @@ class InnerHeldOutRouting(SlotModularNetwork):
                 val_mean = val_scores[k] / val_frames[k]
                 self.validation_scores[slot] = dict(zip(names, val_mean.tolist()))
                 allowed = val_mean >= val_mean.max() - self.validation_margin
+                self.vetoed[k] |= ~allowed.to(self.vetoed.device)
                 vetoed = [n for n, a in zip(names, allowed.tolist()) if not a]
                 if vetoed:
                     log.info("%s: validation vetoes %s (validation log-likelihood per word frame: %s)", slot,
                              ", ".join(vetoed), ", ".join(f"{n} {v:.3f}" for n, v in zip(names, val_mean.tolist())))
-            self.kept[k] = int(mean.masked_fill(~allowed, -math.inf).argmax())  # the first maximum: widest first
+            self.kept[k] = self._best_route(k)
             log.info("%s keeps %s (held-out log-likelihood per word frame: %s)", slot, names[int(self.kept[k])],
                      ", ".join(f"{n} {v:.3f}" for n, v in zip(names, mean.tolist())))
         for t in (self._scores, self._frames, self._val_scores, self._val_frames):
             t.zero_()
+
+    def _best_route(self, k: int) -> int:
+        """Slot ``k``'s route with the highest held-out score among those not vetoed (the widest on
+        a tie: routes are widest first)."""
+        mean = torch.tensor([self.route_scores[SLOTS[k]][n] for n in self.route_names()], dtype=torch.float64)
+        return int(mean.masked_fill(self.vetoed[k].cpu(), -math.inf).argmax())
 
     def choices(self) -> dict[str, Any]:
         """Each slot's route, the held-out sentences, and each route's held-out (and, with the
@@ -288,7 +321,8 @@ class InnerHeldOutRouting(SlotModularNetwork):
         folds = {"held_out_folds": [said(part) for part in self.held_out_sets]} if self.folds > 1 else {}
         return {"routes": {slot: self.route_name(gates) for slot, gates in zip(SLOTS, self.kept_routes().tolist())},
                 "held_out": said(set().union(*self.held_out_sets)), **folds, "route_scores": self.route_scores,
-                **({"validation_scores": self.validation_scores} if self.validation_margin is not None else {})}
+                **({"validation_scores": self.validation_scores} if self.validation_margin is not None else {}),
+                **({"fit": self.fit, "refitted": self.refitted} if self.refit_below is not None else {})}
 
     # ----------------------------------------------------------------- training
 
@@ -321,31 +355,47 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if self.restart and self.route_epochs >= max_epochs:
             raise ValueError(f"trainer.max_epochs={max_epochs} with route_fraction={self.route_fraction} leaves no "
                              "epoch for the restarted training: raise max_epochs or lower route_fraction")
+        if self.refit_below is not None:
+            self.check_epoch = self.route_epochs + math.ceil(self.refit_after * (max_epochs - self.route_epochs)) - 1
+            if self.check_epoch >= max_epochs - 1:
+                raise ValueError(f"trainer.max_epochs={max_epochs} with refit_after={self.refit_after} leaves no epoch "
+                                 "after the fit check: raise max_epochs or lower refit_after")
         if self.restart and self.trainer.ckpt_path is None:  # a fresh fit; a resumed one has them from its checkpoint
             self._initial = {name: p.detach().clone() for name, p in self.named_parameters()}
 
     def on_train_epoch_start(self) -> None:
         epoch = self.current_epoch
-        if self._initial is not None and 0 < epoch <= self.route_epochs and epoch % self.round_epochs == 0:
-            self.restart_training(last=epoch == self.route_epochs)
+        if self._initial is None:
+            return
+        if 0 < epoch <= self.route_epochs and epoch % self.round_epochs == 0:
+            last = epoch == self.route_epochs
+            self.restart_training(f"the kept routes {self.choices()['routes']}" if last else
+                                  f"round {epoch // self.round_epochs + 1} of {self.folds}",
+                                  keep_initial=not last or self.refit_below is not None)
+        elif self.refit_below is not None and epoch == self.check_epoch + 1:
+            if self.refitted:
+                self.restart_training(f"the routes after the fit check {self.choices()['routes']}", keep_initial=False)
+            self._initial = None  # every slot fits, or the refit has begun: no later restart
 
-    def restart_training(self, last: bool) -> None:
+    def restart_training(self, what: str, keep_initial: bool) -> None:
         """The fit's initial parameters again (the kept routes stay: they are buffers), and a new
-        optimizer and schedule, before a round of route epochs or (``last``) the first epoch
-        through the kept routes."""
+        optimizer and schedule, before ``what`` (a round of route epochs, the first epoch through
+        the kept routes, or the first after the fit check); the initial parameters are kept for a
+        later restart only with ``keep_initial``."""
         with torch.no_grad():
             for name, parameter in self.named_parameters():
                 parameter.copy_(self._initial[name])
-        if last:
+        if not keep_initial:
             self._initial = None
         self.trainer.strategy.setup_optimizers(self.trainer)
-        log.info("restarted at epoch %d: initial parameters, a new optimizer and schedule; %s", self.current_epoch,
-                 f"the kept routes {self.choices()['routes']}" if last else
-                 f"round {self.current_epoch // self.round_epochs + 1} of {self.folds}")
+        log.info("restarted at epoch %d: initial parameters, a new optimizer and schedule; %s", self.current_epoch, what)
 
     def training_step(self, batch: Batch, batch_idx: int) -> Tensor | None:
         if not self.choosing_routes:
-            return super().training_step(batch, batch_idx)
+            loss = super().training_step(batch, batch_idx)
+            if self.current_epoch == self.check_epoch:
+                self.count_fit(batch)
+            return loss
         sentences = sentences_of(batch[WORD], batch[MASK]).tolist()
         held = torch.tensor([tuple(s) in self.held_out for s in sentences], device=self.device)
         if (self.current_epoch + 1) % self.round_epochs == 0 and bool(held.any()):  # a round's last epoch
@@ -365,9 +415,55 @@ class InnerHeldOutRouting(SlotModularNetwork):
         if self.validation_margin is not None and last_route_epoch and not self.trainer.sanity_checking:
             self.score_routes(batch, self._val_scores, self._val_frames)  # in eval mode: no random draw
 
+    @torch.no_grad()
+    def count_fit(self, batch: Batch) -> None:
+        """Add the words each slot names in ``batch`` (teacher-forced, every slot asked, in eval
+        mode: nothing random drawn) and the words it says to the fit check's counts."""
+        modes = {module: module.training for module in self.modules()}
+        self.eval()
+        try:
+            named = self(batch, "teacher_forced").argmax(dim=-1) == batch[WORD]
+        finally:
+            for module, training in modes.items():
+                module.train(training)
+        slot_of = self.slot_of_word[batch[WORD]]
+        for k in range(len(SLOTS)):
+            said = batch[MASK] & (slot_of == k)
+            self._fit_named[k] += float((named & said).sum())
+            self._fit_said[k] += float(said.sum())
+
+    def check_fit(self) -> None:
+        """Each slot whose words the check epoch's training episodes named less often than
+        ``refit_below`` gives up its route for its next best (``refitted``; a slot with no route
+        left keeps its own)."""
+        reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
+        named, said = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (self._fit_named, self._fit_said))
+        names = self.route_names()
+        self.fit, self.refitted = {}, {}
+        for k, slot in enumerate(SLOTS):
+            if said[k] == 0 or slot not in self.route_scores:
+                continue
+            self.fit[slot] = float(named[k] / said[k])
+            if self.fit[slot] >= self.refit_below or not math.isnan(float(self.fixed_gates[k, 0])):
+                continue
+            old = int(self.kept[k])
+            self.vetoed[k, old] = True
+            if bool(self.vetoed[k].all()):
+                log.warning("%s names %.3f of its training words through %s, below %s, and has no route left: it "
+                            "keeps it", slot, self.fit[slot], names[old], self.refit_below)
+                continue
+            self.kept[k] = self._best_route(k)
+            self.refitted[slot] = [names[old], names[int(self.kept[k])]]
+            log.info("%s names %.3f of its training words through %s, below %s: it reads %s from a new start", slot,
+                     self.fit[slot], names[old], self.refit_below, names[int(self.kept[k])])
+        self._fit_named.zero_()
+        self._fit_said.zero_()
+
     def on_train_epoch_end(self) -> None:
         if self.current_epoch == self.route_epochs - 1:
             self.choose_routes()
+        if self.current_epoch == self.check_epoch:
+            self.check_fit()
         super().on_train_epoch_end()
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
@@ -377,7 +473,9 @@ class InnerHeldOutRouting(SlotModularNetwork):
                                         "route_scores": self.route_scores, "initial": self._initial,
                                         "scores": self._scores.clone(), "frames": self._frames.clone(),
                                         "val_scores": self._val_scores.clone(), "val_frames": self._val_frames.clone(),
-                                        "validation_scores": self.validation_scores}
+                                        "validation_scores": self.validation_scores,
+                                        "fit_named": self._fit_named.clone(), "fit_said": self._fit_said.clone(),
+                                        "fit": self.fit, "refitted": self.refitted, "vetoed": self.vetoed.clone()}
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         super().on_load_checkpoint(checkpoint)
@@ -390,6 +488,10 @@ class InnerHeldOutRouting(SlotModularNetwork):
             if "val_scores" in state:
                 self._val_scores, self._val_frames = state["val_scores"].clone(), state["val_frames"].clone()
                 self.validation_scores = state["validation_scores"]
+            if "fit_named" in state:
+                self._fit_named, self._fit_said = state["fit_named"].clone(), state["fit_said"].clone()
+                self.fit, self.refitted = state["fit"], state["refitted"]
+                self.vetoed.copy_(state["vetoed"])
 
 
 def _episodes(batch: Batch, index: Tensor) -> Batch:
