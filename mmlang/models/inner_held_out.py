@@ -33,8 +33,9 @@ their words still heard in the others), and
   combinations only, so the veto reads no leave-out;
 - with ``refit_below`` (and ``restart``), each slot's fit is checked once the network has trained
   ``refit_after`` of the epochs after the restart through its kept routes: a slot that names
-  fewer than ``refit_below`` of its words in that epoch's training episodes (teacher-forced, in
-  eval mode, so nothing random is drawn) gives up its route for the next best by the held-out
+  fewer than ``refit_below`` of its words in that epoch's training episodes (free-running, as
+  the metrics read a sentence, in eval mode, so nothing random is drawn; teacher-forced, each
+  word's first frame would hand the slot the rest of it) gives up its route for the next best by the held-out
   sentences (the vetoes still holding), and the network starts again from its initial parameters
   for the remaining epochs. A route that cannot fit the training set names nothing new either;
   it reads only the training set. Where every slot fits, the network is bit for bit the one
@@ -417,12 +418,12 @@ class InnerHeldOutRouting(SlotModularNetwork):
 
     @torch.no_grad()
     def count_fit(self, batch: Batch) -> None:
-        """Add the words each slot names in ``batch`` (teacher-forced, every slot asked, in eval
-        mode: nothing random drawn) and the words it says to the fit check's counts."""
+        """Add the word frames each slot names in ``batch`` (free-running, every slot asked, in eval
+        mode: nothing random drawn) and the word frames it says to the fit check's counts."""
         modes = {module: module.training for module in self.modules()}
         self.eval()
         try:
-            named = self(batch, "teacher_forced").argmax(dim=-1) == batch[WORD]
+            named = self.predict_sentences(batch) == batch[WORD]
         finally:
             for module, training in modes.items():
                 module.train(training)
