@@ -35,9 +35,9 @@ their words still heard in the others), and
   ``refit_after`` of the epochs after the restart through its kept routes: a slot that names
   fewer than ``refit_below`` of its words in that epoch's training episodes (free-running, as
   the metrics read a sentence, in eval mode, so nothing random is drawn; teacher-forced, each
-  word's first frame would hand the slot the rest of it) gives up its route for the next best by the held-out
-  sentences (the vetoes still holding), and the network starts again from its initial parameters
-  for the remaining epochs. A route that cannot fit the training set names nothing new either;
+  word's first frame would hand the slot the rest of it) gives up its route for the next best
+  by the held-out sentences (the vetoes still holding), and the network starts again from its
+  initial parameters for the remaining epochs. A route that cannot fit the training set names nothing new either;
   it reads only the training set. Where every slot fits, the network is bit for bit the one
   without the check;
 - with ``restart``, the network then starts its training again: its parameters back to their
@@ -270,13 +270,17 @@ class InnerHeldOutRouting(SlotModularNetwork):
                 if r == 0:
                     frames[k] += float(said.sum())
 
+    def _summed(self, *counts: Tensor) -> tuple[Tensor, ...]:
+        """``counts`` summed over the processes of a distributed fit (as they are outside one), on the CPU."""
+        reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
+        return tuple(reduce(t.to(self.device), reduce_op="sum").cpu() for t in counts)
+
     def choose_routes(self) -> None:
         """Each slot keeps the route its words are most likely under on the held-out sentences (the
         widest on a tie), among the routes the validation veto leaves (``validation_margin``); a
         slot whose words no held-out episode said keeps every modality."""
-        reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
-        scores, frames, val_scores, val_frames = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (
-            self._scores, self._frames, self._val_scores, self._val_frames))
+        scores, frames, val_scores, val_frames = self._summed(self._scores, self._frames, self._val_scores,
+                                                              self._val_frames)
         names = self.route_names()
         self.route_scores, self.validation_scores = {}, {}
         self.vetoed.zero_()
@@ -437,8 +441,7 @@ class InnerHeldOutRouting(SlotModularNetwork):
         """Each slot whose words the check epoch's training episodes named less often than
         ``refit_below`` gives up its route for its next best (``refitted``; a slot with no route
         left keeps its own)."""
-        reduce = self.trainer.strategy.reduce if self._trainer is not None else (lambda t, reduce_op: t)
-        named, said = (reduce(t.to(self.device), reduce_op="sum").cpu() for t in (self._fit_named, self._fit_said))
+        named, said = self._summed(self._fit_named, self._fit_said)
         names = self.route_names()
         self.fit, self.refitted = {}, {}
         for k, slot in enumerate(SLOTS):
