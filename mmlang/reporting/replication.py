@@ -79,9 +79,9 @@ def build_replication(original: Iterable[str | Path], rerun: Iterable[str | Path
     ``build_table`` checks); refuses a folder without runs, and a rerun of another config than the
     runs it is said to repeat."""
     original_files, rerun_files = result_files(original), result_files(rerun)
-    first_original, first_rerun = load_runs(original_files[:1]) + load_runs(rerun_files[:1])
-    differ = differing_keys(first_original, first_rerun, CONDITION_KEYS)
+    original_runs, rerun_runs = load_runs(original_files), load_runs(rerun_files)
+    differ = differing_keys(original_runs[0], rerun_runs[0], CONDITION_KEYS)
     if differ:
         raise ValueError(f"{rerun_files[0]} does not repeat {original_files[0]}: their configs differ in "
                          f"{differ[:5]}; a replication reruns the same grid (grid=small_rerun for grid=small)")
-    return Replication(table_of(original_files, load_runs(original_files)), table_of(rerun_files, load_runs(rerun_files)))
+    return Replication(table_of(original_files, original_runs), table_of(rerun_files, rerun_runs))
