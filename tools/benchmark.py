@@ -7,6 +7,7 @@
     python tools/benchmark.py profile --size 128x72 --episodes 40
     python tools/benchmark.py kernels --size 128x72 --episodes 12 --epochs 40
     python tools/benchmark.py backbone --size 128x72 --episodes 13     # pip install -e '.[bench]'
+    python tools/benchmark.py condition --experiment grid/v1_c6_o4_a4 --scale large
     python tools/benchmark.py suite --tier fast
 
 generation: recorded interactions (physics, IK, rendering), rendering in step and overlapped
@@ -38,6 +39,11 @@ backbone: the default frozen backbone's read-out in PyTorch eager, torch.compile
     (its FLOPs per frame over the cores' matrix-product peak, measured with native kernels),
     set-up time, how far each one's fp16 features lie from eager's and their digest (run it again
     with MMLANG_NATIVE_KERNELS=1 to see which runtimes the kernel pin reaches).
+condition: one condition's training and validation splits at a scale (the study's episode counts:
+    --scale large), made as train.py makes them with data.keep_pixels=false (the frozen features
+    cached while the episodes are recorded, no pixels kept), each split in a fresh folder with
+    its own worker pool: wall time, episodes/s, recorded frames/s against the render-only ceiling
+    of the same frame size, cores busy and disk, per split and for the condition.
 suite: the wall time of a test tier (the fast tier of the edit loop, or the full suite the README's
     test command runs) in a fresh pytest process, with how many tests passed, failed, were skipped.
 Results are printed as a markdown table and appended to outputs/benchmarks.jsonl; --record FILE
@@ -511,6 +517,51 @@ def bench_backbone(size: tuple[int, int], episodes: int) -> dict:
     return result
 
 
+def bench_condition(experiment: str, scale: str) -> dict:
+    """A condition's training and validation splits at ``scale``, generated as ``train.py``
+    generates them with ``data.keep_pixels=false`` (the default model's frozen features cached as
+    the episodes arrive; no pixels kept), one after the other, each in a fresh folder with its own
+    pool of ``data.generation_workers`` processes (their start included, as in a run)."""
+    from hydra import compose, initialize_config_dir
+
+    from mmlang.data.generate import generate_splits
+    from mmlang.data.pixels import restore_command
+    from mmlang.data.storage import open_split
+    from mmlang.keys import TARGET_KEYS
+    from mmlang.training import build_data, build_model
+
+    overrides = [f"experiment={experiment}", f"scale={scale}", "data.keep_pixels=false"]
+    result: dict = {"benchmark": "condition", "experiment": experiment, "scale": scale}
+    totals = {"episodes": 0, "frames": 0, "seconds": 0.0, "cpu_seconds": 0.0, "disk_bytes": 0}
+    with tempfile.TemporaryDirectory() as root:
+        with initialize_config_dir(str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
+            cfg = compose("train", overrides=[*overrides, f"paths.data_dir={root}"])
+        model = build_model(cfg)
+        datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
+                                features=model.cached_features())
+        extractors = list(datamodule.features.values())
+        world = datamodule.specs["train"].world
+        result.update(size=f"{world.camera.width}x{world.camera.height}", workers=datamodule.generation_workers,
+                      cores=os.cpu_count(), features=[e.fingerprint for e in extractors])
+        for split in ("train", "val"):
+            spec = datamodule.specs[split]
+            start, cpu_start = time.perf_counter(), cpu_seconds()
+            (path,) = generate_splits([spec], root, workers=datamodule.generation_workers, extractors=extractors,
+                                      without_pixels=restore_command(overrides))
+            measured = {"episodes": spec.n_episodes, "frames": int(open_split(path)[LENGTH].sum()),
+                        "seconds": time.perf_counter() - start, "cpu_seconds": cpu_seconds() - cpu_start,
+                        "disk_bytes": sum(f.stat().st_blocks * 512 for f in path.rglob("*") if f.is_file())}
+            result.update({f"{split}_{k}": v for k, v in measured.items()})
+            totals = {k: totals[k] + v for k, v in measured.items()}
+        result["render_only_fps"] = render_only_fps(world)
+    result.update(totals)
+    result["episodes_per_s"] = totals["episodes"] / totals["seconds"]
+    result["frames_per_s"] = totals["frames"] / totals["seconds"]
+    result["ratio_to_ceiling"] = result["frames_per_s"] / result["render_only_fps"]
+    result["cores_busy"] = totals["cpu_seconds"] / totals["seconds"]
+    return result
+
+
 #: The test tiers a developer runs (README): the fast tier of the edit loop and the full suite.
 SUITE_TIERS = {"fast": ["-m", "not slow and not long"], "full": []}
 
@@ -533,12 +584,14 @@ def bench_suite(tier: str) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("benchmark", choices=("generation", "workers", "alongside", "training", "profile", "kernels", "kernels-child", "backbone", "peak-child",
-                                                     "suite"))
+                                                     "condition", "suite"))
     parser.add_argument("--size", type=parse_size, default=(398, 224))
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--epochs", type=int, default=10, help="training: epochs (Lightning's start-up is amortized over them)")
     parser.add_argument("--record", type=Path, help="also write the result with its provenance (commit, machine, day) "
                         "to this JSON file, e.g. docs/benchmarks/kernels.json, the file docs/performance.md quotes")
+    parser.add_argument("--experiment", default="grid/v1_c6_o4_a4", help="condition: the experiment whose condition is made")
+    parser.add_argument("--scale", default="large", help="condition: the scale (conf/scale/; large: the study's episode counts)")
     parser.add_argument("--tier", choices=tuple(SUITE_TIERS), default="fast", help="suite: which test tier")
     parser.add_argument("--load", default="nothing else running", help="what else ran on the machine, for the record")
     args = parser.parse_args()
@@ -560,6 +613,8 @@ def main() -> None:
         result = bench_kernels(args.size, args.episodes, args.epochs)
     elif args.benchmark == "backbone":
         result = bench_backbone(args.size, args.episodes)
+    elif args.benchmark == "condition":
+        result = bench_condition(args.experiment, args.scale)
     elif args.benchmark == "suite":
         result = bench_suite(args.tier)
     else:

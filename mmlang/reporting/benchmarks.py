@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from mmlang.files import PROJECT_ROOT, read_json
+from mmlang.files import PROJECT_ROOT, human_bytes, read_json
 from mmlang.provenance import machine_label
 
 #: Where the records live (relative to the project root).
@@ -119,6 +119,26 @@ def profile_table(*records: dict[str, Any]) -> str:
     return "\n".join(rows + ["", _measured(records)])
 
 
+def condition_table(*records: dict[str, Any]) -> str:
+    """A condition's training and validation splits made with features and without pixels, one
+    row per split and one for the condition, per ``condition --record`` file."""
+
+    def minutes(seconds: float) -> str:
+        m, s = divmod(round(seconds), 60)
+        return f"{m} min {s:02d} s"
+
+    rows = []
+    for r in records:
+        for part, prefix in (("train", "train_"), ("val", "val_"), ("condition", "")):
+            seconds, episodes, frames = r[prefix + "seconds"], r[prefix + "episodes"], r[prefix + "frames"]
+            rows.append(f"| {r['experiment']}, {r['scale']}, {r['size']} | {part} | {episodes} | {minutes(seconds)} | "
+                        f"{episodes / seconds:.2f} | {100 * frames / seconds / r['render_only_fps']:.0f} % | "
+                        f"{r[prefix + 'cpu_seconds'] / seconds:.2f} | {human_bytes(r[prefix + 'disk_bytes'])} |")
+    header = ["condition", "split", "episodes", "wall", "episodes/s", "recorded frames/s / render-only ceiling",
+              "cores busy", "disk"]
+    return "\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header), *rows, "", _measured(records)])
+
+
 def suite_table(*records: dict[str, Any]) -> str:
     """The test tiers' wall times, one row per ``suite --record`` file."""
 
@@ -133,7 +153,7 @@ def suite_table(*records: dict[str, Any]) -> str:
 #: The tables a document can show: ``benchmark <name>:<record>[,<record>...]``.
 TABLES: dict[str, Callable[..., str]] = {"kernels": kernels_table, "backbone": backbone_table,
                                          "generation": generation_table, "workers": workers_table,
-                                         "alongside": alongside_table,
+                                         "alongside": alongside_table, "condition": condition_table,
                                          "profile": profile_table, "suite": suite_table}
 
 
