@@ -121,10 +121,10 @@ def test_a_number_is_traced_only_by_a_committed_table_its_section_links(tmp_path
 
 
 def test_a_benchmark_block_names_a_table_and_records_that_exist() -> None:
-    from mmlang.reporting.benchmarks import benchmark_table
+    from mmlang.reporting.benchmarks import TABLES, benchmark_table
 
     assert "| pinned (default) | AVX2 |" in benchmark_table("kernels:kernels")
-    with pytest.raises(ValueError, match="tables: kernels, backbone, generation, workers, alongside, profile, suite"):
+    with pytest.raises(ValueError, match="tables: " + ", ".join(TABLES) + "$"):
         benchmark_table("speed:kernels")
     with pytest.raises(ValueError, match="no record nowhere.json .*--record docs/benchmarks/<record>.json"):
         benchmark_table("generation:nowhere")
