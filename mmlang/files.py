@@ -100,6 +100,14 @@ def human_bytes(n: float) -> str:
     return f"{n / 1e9:.1f} GB"
 
 
+def minutes(seconds: float | None) -> str:
+    """A duration as people read it: ``7 min 05 s`` (``–`` where none was measured)."""
+    if seconds is None:
+        return "–"
+    whole_minutes, rest = divmod(round(seconds), 60)
+    return f"{whole_minutes} min {rest:02d} s"
+
+
 def anchored(path: str | Path) -> Path:
     """``path`` if absolute, else the same path under ``PROJECT_ROOT``."""
     path = Path(path).expanduser()

@@ -50,8 +50,7 @@ def build(cfg: DictConfig) -> tuple[StudyDataModule, LanguageLearner, L.Trainer]
     _check_epochs(cfg)
     _check_learning_rate(cfg)
     model = build_model(cfg)
-    datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
-                            features=model.cached_features())
+    datamodule = build_data_for(cfg, model)
     config = resolved_config(cfg)
     callbacks = [_callback(c, config) for c in (cfg.get("callbacks") or {}).values() if c is not None]
     callbacks += [RandomStateResume(), EpochEndSchedule(), ConfigInCheckpoint(config["model"])]
@@ -89,6 +88,11 @@ def build_data(cfg: DictConfig, keys: Sequence[str] = (), features: Mapping[str,
     if HydraConfig.initialized():
         datamodule.restore_command = restore_command(HydraConfig.get().overrides.task)
     return datamodule
+
+
+def build_data_for(cfg: DictConfig, model: LanguageLearner) -> StudyDataModule:
+    """The DataModule of ``cfg.data`` serving ``model``: the inputs it reads, the frozen features it caches."""
+    return build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS], features=model.cached_features())
 
 
 def _root_cause(error: BaseException) -> str:

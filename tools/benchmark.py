@@ -527,8 +527,7 @@ def bench_condition(experiment: str, scale: str) -> dict:
     from mmlang.data.generate import generate_splits
     from mmlang.data.pixels import restore_command
     from mmlang.data.storage import open_split
-    from mmlang.keys import TARGET_KEYS
-    from mmlang.training import build_data, build_model
+    from mmlang.training import build_data_for, build_model
 
     overrides = [f"experiment={experiment}", f"scale={scale}", "data.keep_pixels=false"]
     result: dict = {"benchmark": "condition", "experiment": experiment, "scale": scale}
@@ -536,9 +535,7 @@ def bench_condition(experiment: str, scale: str) -> dict:
     with tempfile.TemporaryDirectory() as root:
         with initialize_config_dir(str(Path(__file__).resolve().parents[1] / "conf"), version_base="1.3"):
             cfg = compose("train", overrides=[*overrides, f"paths.data_dir={root}"])
-        model = build_model(cfg)
-        datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
-                                features=model.cached_features())
+        datamodule = build_data_for(cfg, build_model(cfg))
         extractors = list(datamodule.features.values())
         world = datamodule.specs["train"].world
         result.update(size=f"{world.camera.width}x{world.camera.height}", workers=datamodule.generation_workers,

@@ -23,12 +23,12 @@ from mmlang.data.conditions import SPLITS, TEST_SPLITS, TRAIN, VAL
 from mmlang.data.datamodule import StudyDataModule
 from mmlang.data.storage import require_pixels
 from mmlang.files import write_json_atomic
-from mmlang.keys import DISTRACTOR, PIXELS, TARGET_KEYS
+from mmlang.keys import DISTRACTOR, PIXELS
 from mmlang.language import NA, Interaction
 from mmlang.models import LanguageLearner
 from mmlang.provenance import Commits, git_state, provenance
 from mmlang.records import normalized_config
-from mmlang.training import ConfigError, build_data, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
+from mmlang.training import ConfigError, build_data_for, build_model, check_checkpoint_fits, checkpoint_to_load, read_checkpoint
 from mmlang.visualize import stamp_figure
 
 log = logging.getLogger(__name__)
@@ -88,8 +88,7 @@ def build_for_analysis(cfg: DictConfig) -> tuple[LanguageLearner, StudyDataModul
     model = build_model(cfg)
     state = check_checkpoint_fits(path, model, OmegaConf.to_container(cfg.model, resolve=True))
     model.load_state_dict(state["state_dict"])
-    datamodule = build_data(cfg, keys=[k for k in model.batch_keys if k not in TARGET_KEYS],
-                            features=model.cached_features())
+    datamodule = build_data_for(cfg, model)
     return model.to(cfg.analysis.device), datamodule, checkpoint
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from mmlang.files import PROJECT_ROOT, human_bytes, read_json
+from mmlang.files import PROJECT_ROOT, human_bytes, minutes, read_json
 from mmlang.provenance import machine_label
 
 #: Where the records live (relative to the project root).
@@ -122,11 +122,6 @@ def profile_table(*records: dict[str, Any]) -> str:
 def condition_table(*records: dict[str, Any]) -> str:
     """A condition's training and validation splits made with features and without pixels, one
     row per split and one for the condition, per ``condition --record`` file."""
-
-    def minutes(seconds: float) -> str:
-        m, s = divmod(round(seconds), 60)
-        return f"{m} min {s:02d} s"
-
     rows = []
     for r in records:
         for part, prefix in (("train", "train_"), ("val", "val_"), ("condition", "")):
@@ -143,8 +138,7 @@ def suite_table(*records: dict[str, Any]) -> str:
     """The test tiers' wall times, one row per ``suite --record`` file."""
 
     def row(r: dict[str, Any]) -> str:
-        minutes, seconds = divmod(round(r["seconds"]), 60)
-        return (f"| {r['tier']} | {minutes} min {seconds:02d} s | {r.get('passed', 0)} | {r.get('failed', 0)} | "
+        return (f"| {r['tier']} | {minutes(r['seconds'])} | {r.get('passed', 0)} | {r.get('failed', 0)} | "
                 f"{r.get('skipped', 0)} | {r.get('deselected', 0)} |")
 
     return _one_row_each(["tier", "wall", "passed", "failed", "skipped", "deselected"], row, records)

@@ -11,7 +11,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from mmlang.data.conditions import ConditionName, condition_label
-from mmlang.files import PROJECT_ROOT, read_json
+from mmlang.files import PROJECT_ROOT, minutes, read_json
 from mmlang.provenance import Commits, machine_label
 from mmlang.records import differing_keys, load_runs, result_files
 from mmlang.reporting.findings import AGREES, CONTRADICTS, FINDINGS, UNDECIDED, judge
@@ -95,10 +95,6 @@ def default_job() -> str:
 PHASES = ("data", "features", "training", "evaluation")
 
 
-def _minutes(seconds: float | None) -> str:
-    return "–" if seconds is None else f"{int(seconds // 60)} min {round(seconds % 60):02d} s"
-
-
 def main_job_timings() -> str:
     """The main job's runs from fresh clones (experiments/main_job/): its wall time per phase,
     how much of the machine it had (its CPU time over cores x wall, where recorded) and what it
@@ -111,7 +107,7 @@ def main_job_timings() -> str:
         cpu = run.get("cpu")
         share = f"{100 * cpu['seconds'] / (cpu['cores'] * cpu['wall_seconds']):.0f} %" if cpu else "not recorded"
         machine = machine_label(run["provenance"]["machine"])
-        lines.append(f"| `{file.parent.name}` | {machine} | " + " | ".join(_minutes(run["seconds"].get(p)) for p in PHASES)
+        lines.append(f"| `{file.parent.name}` | {machine} | " + " | ".join(minutes(run["seconds"].get(p)) for p in PHASES)
                      + f" | {share} | " + " | ".join(f"{100 * run['metrics'][s][MODE]['sentence_acc']:.1f}"
                                                      for s, _ in DEFAULT_JOB_SETS[:3]) + " |")
     lines += ["", "Wall time per phase (results.json `seconds`; set-up and start-up not included), the share of the "
@@ -146,7 +142,7 @@ def run_costs(folder: str) -> str:
         resident = [r.get("peak_resident_gib", r.get("peak_memory_gib")) for r in runs]
         owned = [r["peak_memory_gib"] for r in runs if "peak_resident_gib" in r and r.get("peak_memory_gib") is not None]
         gib = lambda v: f"{v:.1f} GiB"  # noqa: E731
-        lines.append(f"| {experiment} | {len(runs)} | " + " | ".join(_range(phase[p], _minutes) for p in PHASES)
+        lines.append(f"| {experiment} | {len(runs)} | " + " | ".join(_range(phase[p], minutes) for p in PHASES)
                      + f" | {_range([v for v in resident if v is not None], gib)} | {_range(owned, gib) if owned else 'not recorded'} |")
     lines += ["", "Wall time per phase over the runs (min – max; data and features only where a run made them: the "
                   f"others reused them, or they were made by `tools/generate.py` beforehand). Runs: `{folder}/`; "
