@@ -52,3 +52,7 @@
     experiments/architectures/tuning/small/spatial_attention/lr_0.003
     experiments/architectures/tuning/small/slots_prior_attention/lr_0.003
     experiments/architectures/leave_outs/small --across-leave-outs
+- out: experiments/architectures/tables/large
+  command: >-
+    tools/make_table.py experiments/results/large
+    --architectures experiments/architectures/results/large
