@@ -12,6 +12,7 @@ import json
 import math
 import shutil
 import subprocess
+import warnings
 from pathlib import Path
 
 import pytest
@@ -305,6 +306,10 @@ def test_welch_test_between_spreads() -> None:
     assert welch(Spread.of([1.0, 1.0]), Spread.of([0.0, 0.0])) == (1.0, 0.0)
     diff, p = welch(Spread.of([0.3, 0.5, 0.4]), Spread.of([0.1, 0.2]))
     assert diff == pytest.approx(0.25) and p == pytest.approx(stats.ttest_ind([.3, .5, .4], [.1, .2], equal_var=False).pvalue)
+    with warnings.catch_warnings():  # one side the same on every seed: defined, and quiet
+        warnings.simplefilter("error")
+        diff, p = welch(Spread.of([0.999, 0.999, 0.999]), Spread.of([0.8, 0.7, 0.9]))
+    assert diff == pytest.approx(0.199) and p == pytest.approx(stats.ttest_1samp([.8, .7, .9], 0.999).pvalue)
 
 
 # --------------------------------------------------------------------------- real sweeps

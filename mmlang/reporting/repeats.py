@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import statistics
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,7 +54,12 @@ def welch(a: Spread, b: Spread) -> tuple[float, float] | None:
         return None
     if a.std == 0 and b.std == 0:
         return a.mean - b.mean, 1.0 if a.mean == b.mean else 0.0
-    return a.mean - b.mean, float(stats.ttest_ind(a.values, b.values, equal_var=False).pvalue)
+    with warnings.catch_warnings():
+        # One side without variance (e.g. every seed at 0 %) is a defined Welch test; scipy's
+        # warning that its values are "nearly identical" says nothing about the other side.
+        warnings.filterwarnings("ignore", "Precision loss occurred", RuntimeWarning)
+        pvalue = stats.ttest_ind(a.values, b.values, equal_var=False).pvalue
+    return a.mean - b.mean, float(pvalue)
 
 
 def p_text(p: float) -> str:
